@@ -1,0 +1,39 @@
+# Two commands on a fresh machine: `make run` and `make test`. Both create .venv when missing.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+COBOTS ?= 3
+
+.PHONY: install run test unit integration bench dialect clean
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+run: $(STAMP)
+	$(VENV)/bin/shapeshifter launch --cobots $(COBOTS)
+
+test: $(STAMP)
+	$(PY) -m pytest -q tests
+
+unit: $(STAMP)
+	$(PY) -m pytest -q tests/unit
+
+integration: $(STAMP)
+	$(PY) -m pytest -q tests/integration
+
+bench: $(STAMP)
+	$(PY) -m bench.lockstep_rtf
+
+# Regenerate the committed MAVLink dialect module from its XML (tests check they agree).
+dialect: $(STAMP)
+	$(PY) -m pymavlink.tools.mavgen --lang=Python3 --wire-protocol=2.0 \
+		--output=fsw/core/dialect/shapeshifter.py fsw/core/dialect/shapeshifter.xml
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache

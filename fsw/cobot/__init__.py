@@ -1,0 +1,1 @@
+"""The PX4-like flight software of one Cobot."""

@@ -1,0 +1,1 @@
+"""Pure control math: position, attitude, rate controllers and control allocation."""

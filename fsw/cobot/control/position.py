@@ -1,0 +1,119 @@
+"""Position and velocity control (PX4 PositionControl), NED.
+
+Position P -> velocity setpoint (limited) -> velocity PID -> acceleration setpoint -> thrust
+vector: the thrust direction tilts toward the horizontal acceleration (limited by the max tilt)
+and the collective thrust scales the hover thrust by the vertical acceleration, both on the
+local gravity (Titan's 1.352 m/s^2, not Earth's). NaN in a position setpoint axis means "velocity
+control on that axis", as in PX4's trajectory setpoints.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from fsw.core.rotation import Quat, Vec, cross, normalize, q_from_axes
+
+NAN = float("nan")
+
+
+@dataclass
+class PositionGains:
+    pos_p: Vec
+    vel_p: Vec
+    vel_i: Vec
+    vel_d: Vec
+    vel_max_xy: float
+    vel_max_up: float
+    vel_max_down: float
+    tilt_max: float  # rad
+    hover_thrust: float
+    thr_min: float
+    thr_max: float
+    gravity: float
+
+
+@dataclass
+class PositionOutput:
+    q_sp: Quat
+    thrust: float  # normalized collective thrust
+    vel_sp: Vec
+    acc_sp: Vec
+
+
+class PositionController:
+    def __init__(self, gains: PositionGains):
+        self.g = gains
+        self.vel_int = [0.0, 0.0, 0.0]
+        self._prev_vel: Vec | None = None
+        self._vel_dot = [0.0, 0.0, 0.0]
+
+    def reset(self) -> None:
+        self.vel_int = [0.0, 0.0, 0.0]
+        self._prev_vel = None
+        self._vel_dot = [0.0, 0.0, 0.0]
+
+    def update(self, pos: Vec, vel: Vec, pos_sp: Vec, vel_ff: Vec, yaw_sp: float, dt: float) -> PositionOutput:
+        g = self.g
+        vel_sp = [0.0, 0.0, 0.0]
+        for k in range(3):
+            ff = vel_ff[k] if not math.isnan(vel_ff[k]) else 0.0
+            if math.isnan(pos_sp[k]):
+                vel_sp[k] = ff
+            else:
+                vel_sp[k] = ff + g.pos_p[k] * (pos_sp[k] - pos[k])
+        # limits: horizontal norm, vertical asymmetric (NED: negative is up)
+        hor = math.hypot(vel_sp[0], vel_sp[1])
+        if hor > g.vel_max_xy:
+            vel_sp[0] *= g.vel_max_xy / hor
+            vel_sp[1] *= g.vel_max_xy / hor
+        vel_sp[2] = min(max(vel_sp[2], -g.vel_max_up), g.vel_max_down)
+
+        prev = self._prev_vel if self._prev_vel is not None else vel
+        alpha = min(dt / 0.05, 1.0)  # 20 Hz low-pass on the velocity derivative
+        for k in range(3):
+            self._vel_dot[k] += alpha * ((vel[k] - prev[k]) / dt - self._vel_dot[k])
+        self._prev_vel = vel
+
+        acc = [0.0, 0.0, 0.0]
+        for k in range(3):
+            e = vel_sp[k] - vel[k]
+            acc[k] = g.vel_p[k] * e + self.vel_int[k] - g.vel_d[k] * self._vel_dot[k]
+
+        body_z, thrust = self._thrust_from_acc(acc)
+        # integrate with anti-windup: stop the vertical integrator while the thrust saturates
+        saturated = thrust >= g.thr_max - 1e-9 or thrust <= g.thr_min + 1e-9
+        for k in range(3):
+            e = vel_sp[k] - vel[k]
+            if k == 2 and saturated and (e * self.vel_int[k] > 0 or thrust >= g.thr_max - 1e-9):
+                continue
+            self.vel_int[k] += g.vel_i[k] * e * dt
+            self.vel_int[k] = min(max(self.vel_int[k], -g.gravity), g.gravity)
+        q_sp = attitude_from_thrust(body_z, yaw_sp)
+        return PositionOutput(q_sp, thrust, (vel_sp[0], vel_sp[1], vel_sp[2]), (acc[0], acc[1], acc[2]))
+
+    def _thrust_from_acc(self, acc: list[float]) -> tuple[Vec, float]:
+        """Body z axis (NED; it points down through the base, opposite the thrust) and the
+        collective thrust that give the acceleration `acc`."""
+        g = self.g
+        bz = normalize((-acc[0], -acc[1], g.gravity))
+        if bz[2] < math.cos(g.tilt_max):  # limit the tilt against the vertical
+            hor = math.hypot(bz[0], bz[1])
+            s = math.sin(g.tilt_max) / hor if hor > 1e-9 else 0.0
+            bz = (bz[0] * s, bz[1] * s, math.cos(g.tilt_max))
+        collective = (g.gravity - acc[2]) * g.hover_thrust / g.gravity
+        collective /= max(bz[2], 1e-3)
+        return bz, min(max(collective, g.thr_min), g.thr_max)
+
+
+def attitude_from_thrust(body_z: Vec, yaw: float) -> Quat:
+    """PX4 bodyzToAttitude: the attitude whose z axis is `body_z` and whose heading is `yaw`."""
+    y_c = (-math.sin(yaw), math.cos(yaw), 0.0)
+    x = cross(y_c, body_z)
+    if body_z[2] < 0:
+        x = (-x[0], -x[1], -x[2])
+    if abs(body_z[2]) < 1e-6:
+        x = (0.0, 0.0, 1.0)
+    x = normalize(x)
+    y = cross(body_z, x)
+    return q_from_axes(x, y, body_z)

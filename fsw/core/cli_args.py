@@ -1,0 +1,57 @@
+"""Command-line arguments shared by every process, with errors that exit with status 2."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from fsw.core.keys import DEFAULT_SWARM, Keys
+from fsw.core.transport import DEFAULT_ENDPOINT
+
+
+def add_common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--swarm", default=DEFAULT_SWARM, help="swarm name, the Zenoh key prefix ss/<swarm> (default %(default)s)")
+    parser.add_argument("--router", default=DEFAULT_ENDPOINT, help="Zenoh router endpoint (default %(default)s)")
+    parser.add_argument("--run-dir", type=Path, default=None, help="folder for logs and state (default: none, log to stderr only)")
+
+
+def keys_from(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Keys:
+    try:
+        return Keys(args.swarm)
+    except ValueError as exc:
+        parser.error(str(exc))
+        raise  # unreachable: parser.error exits
+
+
+def non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value >= 0.0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number >= 0")
+    return value
+
+
+def positive_float(text: str) -> float:
+    value = non_negative_float(text)
+    if value == 0.0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    return value
+
+
+def sysid(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 1 <= value <= 199:
+        raise argparse.ArgumentTypeError(f"system id {value} outside 1..199")
+    return value
+
+
+def name_value(text: str) -> tuple[str, str]:
+    name, sep, value = text.partition("=")
+    if not sep or not name or not value:
+        raise argparse.ArgumentTypeError(f"{text!r} is not NAME=VALUE")
+    return name.strip(), value.strip()

@@ -1,0 +1,66 @@
+"""Zenoh key expressions of a swarm (DESIGN.md section 3), built in one place."""
+
+from __future__ import annotations
+
+DEFAULT_SWARM = "titan"
+
+
+class Keys:
+    """The key layout `ss/<swarm>/...` of one swarm."""
+
+    def __init__(self, swarm: str = DEFAULT_SWARM):
+        if not swarm or any(c in swarm for c in "/*$?#"):
+            raise ValueError(f"invalid swarm name {swarm!r}: use letters, digits, '-' or '_'")
+        self.swarm = swarm
+        self.root = f"ss/{swarm}"
+
+    def alive(self, node: str) -> str:
+        return f"{self.root}/alive/{node}"
+
+    def hil_sensor(self, sysid: int | str) -> str:
+        return f"{self.root}/hil/{sysid}/sensor"
+
+    def hil_actuator(self, sysid: int | str) -> str:
+        return f"{self.root}/hil/{sysid}/actuator"
+
+    def radio(self, node: str) -> str:
+        return f"{self.root}/radio/{node}"
+
+    def status(self, node: str) -> str:
+        return f"{self.root}/status/{node}"
+
+    @property
+    def clock(self) -> str:
+        return f"{self.root}/sim/clock"
+
+    @property
+    def links(self) -> str:
+        return f"{self.root}/sim/links"
+
+    @property
+    def faults(self) -> str:
+        return f"{self.root}/ctl/faults"
+
+    def node_of(self, key: str) -> str:
+        """The last path element of a key: the node name of `alive/<node>` or `radio/<node>`."""
+        return key.rsplit("/", 1)[-1]
+
+    def sysid_of_hil(self, key: str) -> int:
+        """The system id of a `hil/<sysid>/...` key."""
+        return int(key.split("/")[-2])
+
+
+def cobot_node(sysid: int) -> str:
+    return f"cobot-{sysid}"
+
+
+HOMEBASE_NODE = "homebase"
+SIM_NODE = "sim"
+
+
+def sysid_of_cobot_node(node: str) -> int | None:
+    """The system id in a `cobot-<sysid>` node name, or None for other nodes."""
+    prefix = "cobot-"
+    if node.startswith(prefix) and node[len(prefix):].isdigit():
+        return int(node[len(prefix):])
+    return None

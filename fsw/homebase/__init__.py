@@ -1,0 +1,1 @@
+"""The Home-base lander: its own MAVLink system and the gateway to ground control."""

@@ -1,0 +1,33 @@
+"""`python -m fsw.homebase`: the Home-base lander and ground-control gateway process."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from fsw.core.cli_args import add_common, keys_from
+from fsw.core.runtime import run_node, setup_logging
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m fsw.homebase", description="Home-base lander and UDP gateway to ground control.")
+    parser.add_argument("--cobots", type=int, default=3, help="number of Cobot API links to open (default %(default)s)")
+    parser.add_argument("--port-offset", type=int, default=0, help="shift every UDP port by this much (several swarms on one host)")
+    add_common(parser)
+    args = parser.parse_args(argv)
+    if not 1 <= args.cobots <= 199:
+        parser.error("--cobots must be within 1..199")
+    if not 0 <= args.port_offset <= 10000:
+        parser.error("--port-offset must be within 0..10000")
+    keys = keys_from(parser, args)
+    setup_logging("homebase", args.run_dir)
+    from fsw.homebase.node import HomebaseNode
+
+    async def node(transport, stop):
+        return await HomebaseNode(transport, keys, args.cobots, args.port_offset).run(stop)
+
+    return run_node(node, args.router)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

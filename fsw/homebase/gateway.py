@@ -1,0 +1,110 @@
+"""UDP <-> swarm gateway, laid out as PX4 SITL lays out its links.
+
+Cobot instance i (system id i+1) has an API link from local port 14580+i to 127.0.0.1:14540+i
+(MAVSDK, pymavlink scripts); every system, the Home-base included, is on the GCS link from local
+port 18570 to 127.0.0.1:14550 (QGroundControl, MAVProxy). Datagrams from ground control are
+parsed, malformed ones counted and dropped, and the valid frames are relayed to the swarm; frames
+from a Cobot go to its API link and to the GCS link. A link that answered from another address
+(a ground station on another port or host) is answered there from then on.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from typing import Callable
+
+from fsw.core.mavlink import DatagramParser, MAVLinkMessage
+
+log = logging.getLogger("gateway")
+
+API_LOCAL_BASE = 14580
+API_REMOTE_BASE = 14540
+GCS_LOCAL_PORT = 18570
+GCS_REMOTE_PORT = 14550
+
+
+class UdpLink(asyncio.DatagramProtocol):
+    """One UDP socket with a default remote address, learning the address that talks to it."""
+
+    def __init__(self, name: str, remote: tuple[str, int], on_frames: Callable[["UdpLink", list[MAVLinkMessage]], None]):
+        self.name = name
+        self.remote = remote
+        self.on_frames = on_frames
+        self.parser = DatagramParser()
+        self.transport: asyncio.DatagramTransport | None = None
+        self.sent = 0
+        self.send_errors = 0
+
+    def connection_made(self, transport) -> None:
+        self.transport = transport
+
+    def datagram_received(self, data: bytes, addr) -> None:
+        msgs = self.parser.parse(data)
+        if msgs:
+            self.remote = (addr[0], addr[1])
+            self.on_frames(self, msgs)
+
+    def error_received(self, exc: Exception) -> None:
+        self.send_errors += 1  # nobody listening yet (ICMP port unreachable): normal before a GCS starts
+
+    def send(self, data: bytes) -> None:
+        if self.transport is not None:
+            self.transport.sendto(data, self.remote)
+            self.sent += 1
+
+    def close(self) -> None:
+        if self.transport is not None:
+            self.transport.close()
+
+
+class Gateway:
+    def __init__(self, instances: int, to_swarm: Callable[[bytes], None], on_local: Callable[[MAVLinkMessage], None],
+                 *, bind_host: str = "0.0.0.0", remote_host: str = "127.0.0.1", port_offset: int = 0):
+        self.instances = instances
+        self.to_swarm = to_swarm
+        self.on_local = on_local
+        self.bind_host = bind_host
+        self.remote_host = remote_host
+        self.port_offset = port_offset
+        self.api: dict[int, UdpLink] = {}
+        self.gcs: UdpLink | None = None
+
+    async def open(self) -> None:
+        loop = asyncio.get_running_loop()
+        for i in range(self.instances):
+            link = UdpLink(f"api-{i}", (self.remote_host, API_REMOTE_BASE + i + self.port_offset), self._from_ground)
+            await loop.create_datagram_endpoint(lambda link=link: link, local_addr=(self.bind_host, API_LOCAL_BASE + i + self.port_offset))
+            self.api[i + 1] = link
+        self.gcs = UdpLink("gcs", (self.remote_host, GCS_REMOTE_PORT + self.port_offset), self._from_ground)
+        await loop.create_datagram_endpoint(lambda: self.gcs, local_addr=(self.bind_host, GCS_LOCAL_PORT + self.port_offset))
+        log.info("API links on UDP %d..%d -> %d..%d, GCS link %d -> %d", API_LOCAL_BASE + self.port_offset,
+                 API_LOCAL_BASE + self.port_offset + self.instances - 1, API_REMOTE_BASE + self.port_offset,
+                 API_REMOTE_BASE + self.port_offset + self.instances - 1, GCS_LOCAL_PORT + self.port_offset,
+                 GCS_REMOTE_PORT + self.port_offset)
+
+    def _from_ground(self, link: UdpLink, msgs: list[MAVLinkMessage]) -> None:
+        self.to_swarm(b"".join(m.get_msgbuf() for m in msgs))
+        for msg in msgs:
+            self.on_local(msg)
+
+    def from_cobot(self, sysid: int, frames: bytes) -> None:
+        api = self.api.get(sysid)
+        if api is not None:
+            api.send(frames)
+        self.to_gcs(frames)
+
+    def to_gcs(self, frames: bytes) -> None:
+        if self.gcs is not None:
+            self.gcs.send(frames)
+
+    @property
+    def dropped(self) -> int:
+        links = list(self.api.values()) + ([self.gcs] if self.gcs else [])
+        return sum(link.parser.dropped for link in links)
+
+    def close(self) -> None:
+        for link in self.api.values():
+            link.close()
+        if self.gcs is not None:
+            self.gcs.close()

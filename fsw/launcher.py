@@ -1,0 +1,218 @@
+"""The launcher: Zenoh router, child processes, live status table, orderly shutdown.
+
+Children are started with `asyncio.create_subprocess_exec` (never fork after Zenoh is open), each
+with its own log file in the run folder. A child that dies is reported with its exit status and
+log path while the others keep running. Ctrl-C, SIGTERM or the end of `--duration` (simulation
+seconds) stop every child: SIGTERM first, SIGKILL for any still alive after the grace period.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import datetime as dt
+import logging
+import math
+import os
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fsw.core.keys import HOMEBASE_NODE, SIM_NODE, Keys, cobot_node
+from fsw.core.mavlink import DatagramParser, mav, px4_mode_parts
+from fsw.core.transport import Transport, TransportError
+
+log = logging.getLogger("launcher")
+
+STOP_GRACE_S = 4.0
+MODE_NAMES = {(1, 0): "MANUAL", (2, 0): "ALTCTL", (3, 0): "POSCTL", (4, 1): "READY", (4, 2): "TAKEOFF",
+              (4, 3): "HOLD", (4, 4): "MISSION", (4, 5): "RTL", (4, 6): "LAND", (5, 0): "ACRO",
+              (6, 0): "OFFBOARD", (7, 0): "STAB"}
+
+
+@dataclass
+class Child:
+    name: str
+    argv: list[str]
+    log_path: Path
+    proc: asyncio.subprocess.Process | None = None
+    exit_reported: bool = False
+
+
+@dataclass
+class NodeView:
+    """What the status table shows of one node."""
+    alive: bool = False
+    time_usec: int = 0
+    rtf: float = math.nan
+    armed: bool = False
+    custom_mode: int = 0
+    altitude: float = math.nan
+    battery: int = -1
+    members: int = 0
+    dropped: int = 0
+    _last: tuple[float, int] | None = field(default=None, repr=False)
+
+    def update(self, msg, wall: float) -> None:
+        if self._last is not None and wall > self._last[0]:
+            self.rtf = (msg.time_usec - self._last[1]) * 1e-6 / (wall - self._last[0])
+        self._last = (wall, msg.time_usec)
+        self.time_usec = msg.time_usec
+        self.armed = bool(msg.armed)
+        self.custom_mode = msg.custom_mode
+        self.altitude = msg.altitude
+        self.battery = msg.battery_remaining
+        self.members = msg.members
+        self.dropped = msg.dropped
+
+
+def default_run_dir(swarm: str) -> Path:
+    stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / f"{stamp}-{swarm}"
+
+
+class Launcher:
+    def __init__(self, *, cobots: int, speed: float, duration: float | None, run_dir: Path, keys: Keys,
+                 router: str, batteries: list[str], table: bool):
+        self.cobots = cobots
+        self.speed = speed
+        self.duration = duration
+        self.run_dir = run_dir
+        self.keys = keys
+        self.router = router
+        self.table = table
+        self.children: list[Child] = []
+        self.views: dict[str, NodeView] = {}
+        self.parser = DatagramParser()
+        self.sim_time_usec = 0
+        common = ["--swarm", keys.swarm, "--router", router, "--run-dir", str(run_dir)]
+        py = [sys.executable, "-m"]
+        sim_args = py + ["sim_bridge", "--speed", repr(speed)] + common
+        for b in batteries:
+            sim_args += ["--battery", b]
+        self._add(SIM_NODE, sim_args)
+        self._add(HOMEBASE_NODE, py + ["fsw.homebase", "--cobots", str(cobots)] + common)
+        for k in range(1, cobots + 1):
+            self._add(cobot_node(k), py + ["fsw.cobot", "--sysid", str(k)] + common)
+
+    def _add(self, name: str, argv: list[str]) -> None:
+        self.children.append(Child(name, argv, self.run_dir / "logs" / f"{name}.out"))
+        self.views[name] = NodeView()
+
+    # --- Zenoh handlers ------------------------------------------------------------------------
+    def _on_status(self, key: str, payload: bytes) -> None:
+        name = self.keys.node_of(key)
+        view = self.views.get(name)
+        if view is None:
+            return
+        for msg in self.parser.parse(payload):
+            if msg.get_msgId() == mav.MAVLINK_MSG_ID_SS_NODE_STATUS:
+                view.update(msg, time.monotonic())
+
+    def _on_presence(self, key: str, alive: bool) -> None:
+        view = self.views.get(self.keys.node_of(key))
+        if view is not None:
+            view.alive = alive
+
+    def _on_clock(self, key: str, payload: bytes) -> None:
+        for msg in self.parser.parse(payload):
+            if msg.get_msgId() == mav.MAVLINK_MSG_ID_SYSTEM_TIME:
+                self.sim_time_usec = msg.time_boot_ms * 1000
+        if self.duration is not None and self.sim_time_usec >= self.duration * 1e6 and not self._stop.is_set():
+            log.info("simulation time %.1f s reached the duration", self.sim_time_usec * 1e-6)
+            self._stop.set()
+
+    # --- lifecycle -------------------------------------------------------------------------------
+    async def run(self) -> int:
+        (self.run_dir / "logs").mkdir(parents=True, exist_ok=True)
+        loop = asyncio.get_running_loop()
+        self._stop = asyncio.Event()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, self._stop.set)
+        transport = Transport(self.router, router=True)
+        try:
+            transport.open(loop)
+        except TransportError as exc:
+            print(f"shapeshifter: {exc}", file=sys.stderr)
+            return 1
+        try:
+            transport.subscribe(self.keys.status("*"), self._on_status)
+            transport.subscribe(self.keys.clock, self._on_clock)
+            transport.watch_presence(self.keys.alive("*"), self._on_presence)
+            print(f"Swarm '{self.keys.swarm}': router {self.router}, {self.cobots} cobots, run folder {self.run_dir}", flush=True)
+            for child in self.children:
+                await self._start(child)
+            await self._supervise()
+        finally:
+            await self._stop_children()
+            transport.close()
+        print("All processes stopped.", flush=True)
+        return 0
+
+    async def _start(self, child: Child) -> None:
+        out = open(child.log_path, "wb")
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        child.proc = await asyncio.create_subprocess_exec(*child.argv, stdout=out, stderr=out, stdin=asyncio.subprocess.DEVNULL, env=env)
+        out.close()
+
+    async def _supervise(self) -> None:
+        next_draw = 0.0
+        while not self._stop.is_set():
+            for child in self.children:
+                code = child.proc.returncode if child.proc else None
+                if code is not None and not child.exit_reported:
+                    child.exit_reported = True
+                    self.views[child.name].alive = False
+                    print(f"!! {child.name} exited with status {code}; log: {child.log_path}", flush=True)
+            now = time.monotonic()
+            if now >= next_draw:
+                next_draw = now + (1.0 if self.table else 5.0)
+                self._draw()
+            try:
+                await asyncio.wait_for(self._stop.wait(), 0.2)
+            except asyncio.TimeoutError:
+                pass
+
+    async def _stop_children(self) -> None:
+        running = [c for c in self.children if c.proc is not None and c.proc.returncode is None]
+        for child in running:
+            try:
+                child.proc.send_signal(signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+        waits = [asyncio.wait_for(c.proc.wait(), STOP_GRACE_S) for c in running]
+        results = await asyncio.gather(*waits, return_exceptions=True)
+        for child, result in zip(running, results):
+            if isinstance(result, asyncio.TimeoutError):
+                print(f"!! {child.name} did not stop within {STOP_GRACE_S:.0f} s: killed", flush=True)
+                child.proc.kill()
+                await child.proc.wait()
+
+    # --- status table ----------------------------------------------------------------------------
+    def rows(self) -> list[str]:
+        lines = [f"{'process':<11} {'alive':<5} {'sim time':>9} {'RTF':>5}  {'armed':<5} {'mode':<8} {'alt m':>6} {'batt':>5} {'drop':>5}"]
+        for child in self.children:
+            v = self.views[child.name]
+            alive = "yes" if v.alive and (child.proc is None or child.proc.returncode is None) else "NO"
+            rtf = f"{v.rtf:5.2f}" if math.isfinite(v.rtf) else "    -"
+            sim = f"{v.time_usec * 1e-6:8.1f}s"
+            if child.name.startswith("cobot-"):
+                mode = MODE_NAMES.get(px4_mode_parts(v.custom_mode), "?")
+                alt = f"{v.altitude:6.2f}" if math.isfinite(v.altitude) else "     -"
+                bat = f"{v.battery:4d}%" if v.battery >= 0 else "    -"
+                extra = f"{'yes' if v.armed else 'no':<5} {mode:<8} {alt} {bat}"
+            elif child.name == SIM_NODE:
+                extra = f"{'':<5} {'lockstep':<8} {v.members:>6} {'':>5}"
+            else:
+                extra = f"{'':<5} {'':<8} {'':>6} {'':>5}"
+            lines.append(f"{child.name:<11} {alive:<5} {sim} {rtf}  {extra} {v.dropped:>5}")
+        return lines
+
+    def _draw(self) -> None:
+        text = "\n".join(self.rows())
+        if self.table:
+            sys.stdout.write("\x1b[H\x1b[2J" + f"Shapeshifter swarm '{self.keys.swarm}' ({self.run_dir})\n" + text + "\n")
+        else:
+            sys.stdout.write(text + "\n")
+        sys.stdout.flush()

@@ -1,0 +1,1 @@
+"""The HIL contract between the simulator and flight software, and its lockstep barrier."""

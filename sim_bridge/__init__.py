@@ -1,0 +1,1 @@
+"""The Titan world: pybullet rigid bodies, rotors, drag, terrain, sensors and batteries."""

@@ -1,0 +1,55 @@
+"""`python -m sim_bridge`: the Titan physics simulator process."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from fsw.core.cli_args import add_common, keys_from, name_value, non_negative_float, sysid
+from fsw.core.params import ParamError, ParamStore
+from fsw.core.runtime import run_node, setup_logging
+from sim_bridge.params import ALL
+
+
+def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, ParamStore, dict[int, float]]:
+    parser = argparse.ArgumentParser(prog="python -m sim_bridge", description="Titan physics simulator (pybullet) in lockstep with the Cobots.")
+    add_common(parser)
+    parser.add_argument("--speed", type=non_negative_float, default=1.0, help="simulation speed: 1 real time, 0 as fast as possible")
+    parser.add_argument("--duration", type=non_negative_float, default=None, help="stop after this many simulation seconds")
+    parser.add_argument("--param", type=name_value, action="append", default=[], metavar="NAME=VALUE", help="override a SIM_* parameter")
+    parser.add_argument("--battery", type=name_value, action="append", default=[], metavar="SYSID=FRACTION", help="initial state of charge of a Cobot (0..1)")
+    args = parser.parse_args(argv)
+    keys_from(parser, args)
+    params = ParamStore(ALL)
+    for name, value in args.param:
+        try:
+            params.set(name, float(value))
+        except (ParamError, ValueError) as exc:
+            parser.error(f"--param {name}={value}: {exc}")
+    soc: dict[int, float] = {}
+    for key, value in args.battery:
+        try:
+            k, fraction = sysid(key), float(value)
+        except (argparse.ArgumentTypeError, ValueError) as exc:
+            parser.error(f"--battery {key}={value}: {exc}")
+        if not 0.0 <= fraction <= 1.0:
+            parser.error(f"--battery {key}={value}: fraction outside 0..1")
+        soc[k] = fraction
+    return args, params, soc
+
+
+def main(argv: list[str] | None = None) -> int:
+    args, params, soc = parse_args(argv)
+    keys = keys_from(argparse.ArgumentParser(), args)
+    setup_logging("sim", args.run_dir)
+    from sim_bridge.bridge import SimBridge  # pybullet loads only once the arguments are good
+
+    async def node(transport, stop):
+        bridge = SimBridge(params, transport, keys, speed=args.speed, duration=args.duration, initial_soc=soc)
+        return await bridge.run(stop)
+
+    return run_node(node, args.router)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,188 @@
+"""The simulator loop: lockstep HIL with every live Cobot, physics, clock and status.
+
+Step k: sense every vehicle at t_k and publish its HIL datagram; wait until every barrier member
+has answered t_k (or the barrier's deadline passes, dropping the silent ones with their motors
+cut); apply the motor commands; advance pybullet by dt. `speed` paces simulation time against
+wall time (0 = as fast as possible). Presence tokens `alive/cobot-<sysid>` spawn vehicles.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+
+from fsw.core.geo import GeoOrigin
+from fsw.core.keys import SIM_NODE, Keys, sysid_of_cobot_node
+from fsw.core.mavlink import Codec, DatagramParser, mav
+from fsw.core.node_status import encode_status
+from fsw.core.params import ParamStore
+from fsw.core.transport import Publisher, Transport
+from hil.barrier import LockstepBarrier
+from hil.contract import decode_actuators, encode_step
+from sim_bridge.airframe import Airframe
+from sim_bridge.terrain import Terrain
+from sim_bridge.vehicle import SimVehicle
+from sim_bridge.world import World
+
+log = logging.getLogger("sim")
+
+SIM_SYSID = 251  # internal source id of HIL frames; never seen on a ground-control link
+CLOCK_DIVIDER = 5  # sim/clock at SIM_RATE / 5
+SPAWN_SPACING_M = 2.0
+SPAWN_COLUMNS = 8
+SPAWN_NORTH_M = 5.0
+
+
+def spawn_point(sysid: int) -> tuple[float, float]:
+    """(east, north) of a Cobot's spawn: rows of 8, 2 m apart, 5 m north of the Home-base."""
+    i = sysid - 1
+    col, row = i % SPAWN_COLUMNS, i // SPAWN_COLUMNS
+    return (col - (SPAWN_COLUMNS - 1) / 2) * SPAWN_SPACING_M, SPAWN_NORTH_M + row * SPAWN_SPACING_M
+
+
+class SimBridge:
+    def __init__(self, params: ParamStore, transport: Transport, keys: Keys, *, speed: float,
+                 duration: float | None, initial_soc: dict[int, float]):
+        self.p = params
+        self.transport = transport
+        self.keys = keys
+        self.speed = speed
+        self.duration = duration
+        self.initial_soc = initial_soc
+        self.rate = params["SIM_RATE"]
+        self.dt = 1.0 / self.rate
+        self.dt_usec = int(round(1e6 / self.rate))
+        self.origin = GeoOrigin(params["SIM_ORIGIN_LAT"], params["SIM_ORIGIN_LON"], params["SIM_ORIGIN_ALT"])
+        self.terrain = Terrain(amplitude_m=params["SIM_TERR_AMP"], pad_radius_m=params["SIM_TERR_PAD"],
+                               seed=int(params["SIM_SEED"]))
+        self.world = World(self.dt, params["SIM_GRAVITY"], self.terrain)
+        self.airframe = Airframe.from_params(params)
+        self.barrier = LockstepBarrier(params["SIM_LOCK_TMO"])
+        self.vehicles: dict[int, SimVehicle] = {}
+        self.sensor_pubs: dict[int, Publisher] = {}
+        self.present: set[int] = set()
+        self.codec = Codec(SIM_SYSID, 0)
+        self.parser = DatagramParser()
+        self.time_usec = 0
+        self._done: asyncio.Future | None = None
+        self.wall_start = time.monotonic()
+
+    # --- event handlers (run in the loop) ---------------------------------------------------
+    def _on_presence(self, key: str, alive: bool) -> None:
+        sysid = sysid_of_cobot_node(self.keys.node_of(key))
+        if sysid is None:
+            return
+        if alive:
+            self.present.add(sysid)
+            if sysid not in self.vehicles:
+                self._spawn(sysid)
+            log.info("cobot %d present", sysid)
+        else:
+            self.present.discard(sysid)
+            self.barrier.remove(sysid)
+            self.vehicles[sysid].cut_motors()
+            log.warning("cobot %d vanished: removed from the barrier, motors cut", sysid)
+            self._check_complete()
+
+    def _spawn(self, sysid: int) -> None:
+        east, north = spawn_point(sysid)
+        z = self.terrain.height_at(east, north) + self.airframe.size[2] / 2 + 0.01
+        soc = self.initial_soc.get(sysid, 1.0)
+        self.vehicles[sysid] = SimVehicle(sysid, self.world, self.airframe, self.p, self.origin, (east, north, z), soc)
+        self.sensor_pubs[sysid] = self.transport.publisher(self.keys.hil_sensor(sysid))
+        log.info("spawned cobot %d at E %.1f N %.1f (battery %.0f %%)", sysid, east, north, soc * 100)
+
+    def _on_actuator(self, key: str, payload: bytes) -> None:
+        try:
+            sysid = self.keys.sysid_of_hil(key)
+        except ValueError:
+            self.parser.dropped += 1
+            return
+        vehicle = self.vehicles.get(sysid)
+        decoded = decode_actuators(self.parser.parse(payload))
+        if vehicle is None or sysid not in self.present or decoded is None:
+            self.parser.dropped += 1
+            return
+        time_usec, controls, armed = decoded
+        joined = self.barrier.answer(sysid, time_usec)
+        if joined:
+            log.info("cobot %d joined the lockstep barrier", sysid)
+        if joined or time_usec == self.time_usec:
+            vehicle.set_controls(controls, armed)
+        self._check_complete()
+
+    def _check_complete(self) -> None:
+        if self._done is not None and not self._done.done() and self.barrier.complete:
+            self._done.set_result(None)
+
+    # --- the loop ----------------------------------------------------------------------------
+    async def run(self, stop: asyncio.Event) -> int:
+        t = self.transport
+        t.subscribe(self.keys.hil_actuator("*"), self._on_actuator)
+        t.watch_presence(self.keys.alive("cobot-$*"), self._on_presence)
+        t.declare_presence(self.keys.alive(SIM_NODE))
+        clock = t.publisher(self.keys.clock)
+        status = t.publisher(self.keys.status(SIM_NODE))
+        loop = asyncio.get_running_loop()
+        pace_wall, pace_sim = time.monotonic(), 0.0
+        next_status = 0.0
+        step = 0
+        try:
+            while not stop.is_set():
+                sim_t = self.time_usec * 1e-6
+                if self.duration is not None and sim_t >= self.duration:
+                    log.info("duration %.1f s reached", self.duration)
+                    break
+                await self._lockstep(loop)
+                for sysid, vehicle in self.vehicles.items():
+                    if sysid not in self.present:
+                        vehicle.refresh()
+                    vehicle.apply_controls(self.dt)
+                self.world.step()
+                step += 1
+                self.time_usec = step * self.dt_usec
+                if step % CLOCK_DIVIDER == 0:
+                    clock.put(self.codec.encode(self.codec.mav.system_time_encode(0, self.time_usec // 1000)))
+                now = time.monotonic()
+                if now >= next_status:
+                    next_status = now + 1.0
+                    status.put(self._status_frame())
+                if self.speed > 0:
+                    ahead = pace_wall + (self.time_usec * 1e-6 - pace_sim) / self.speed - now
+                    if ahead > 0:
+                        await asyncio.sleep(ahead)
+                    elif ahead < -0.5:  # far behind: do not sprint to catch up, re-anchor
+                        pace_wall, pace_sim = now, self.time_usec * 1e-6
+                elif step % 50 == 0 or not self.barrier.members:
+                    await asyncio.sleep(0)
+        finally:
+            self.world.close()
+        return 0
+
+    async def _lockstep(self, loop: asyncio.AbstractEventLoop) -> None:
+        for sysid in self.present:
+            vehicle = self.vehicles[sysid]
+            self.sensor_pubs[sysid].put(encode_step(self.codec, vehicle.sense(self.time_usec, self.dt)))
+        self.barrier.begin_step(self.time_usec, loop.time())
+        if not self.barrier.members:
+            return
+        self._done = loop.create_future()
+        self._check_complete()
+        timer = loop.call_at(self.barrier.deadline, self._timeout)
+        try:
+            await self._done
+        finally:
+            timer.cancel()
+            self._done = None
+        for sysid in self.barrier.expire(loop.time()):
+            self.vehicles[sysid].cut_motors()
+            log.warning("cobot %d silent for %.2f s: dropped from the barrier, motors cut", sysid, self.barrier.timeout_s)
+
+    def _timeout(self) -> None:
+        if self._done is not None and not self._done.done():
+            self._done.set_result(None)
+
+    def _status_frame(self) -> bytes:
+        return encode_status(self.codec, self.time_usec, mav.SS_NODE_KIND_SIM, members=len(self.barrier.members),
+                             dropped=self.parser.dropped)

@@ -1,0 +1,86 @@
+"""The simulator's declared parameters: Titan's environment and the Cobot airframe.
+
+Defaults come from the Shapeshifter report (shared/PAPER.md, by section) or, where the report is
+silent, from the cited hardware. Derived quantities (rotor coefficients, heater power, battery
+energy) are computed from these in `airframe.py` and `battery.py`, never written as literals.
+"""
+
+from __future__ import annotations
+
+from fsw.core.params import ParamSpec, fparam, iparam
+
+TITAN = [
+    # "Energy-efficiency analysis on Titan via simulations"
+    fparam("SIM_GRAVITY", 1.352, 0.1, 30.0, "m/s^2", "Surface gravity of Titan"),
+    fparam("SIM_RHO", 5.4, 0.01, 50.0, "kg/m^3", "Atmospheric density at the surface"),
+    fparam("SIM_T_SURF", 94.0, 50.0, 400.0, "K", "Surface temperature (-179 C)"),
+    fparam("SIM_P_SURF", 1467.0, 1.0, 5000.0, "hPa", "Surface pressure (Huygens HASI)"),
+    fparam("SIM_MOLAR_M", 0.0279, 0.001, 0.1, "kg/mol", "Mean molar mass of the atmosphere (N2, CH4)"),
+    fparam("SIM_MAG_N", 0.00005, -1.0, 1.0, "gauss", "Ambient field north (Saturn's, at Titan: a few nT)"),
+    fparam("SIM_MAG_E", 0.0, -1.0, 1.0, "gauss", "Ambient field east"),
+    fparam("SIM_MAG_D", 0.00002, -1.0, 1.0, "gauss", "Ambient field down"),
+    fparam("SIM_ORIGIN_LAT", -14.5, -90.0, 90.0, "deg", "Latitude of the world origin (Sotra Patera)"),
+    fparam("SIM_ORIGIN_LON", -40.0, -180.0, 180.0, "deg", "Longitude of the world origin"),
+    fparam("SIM_ORIGIN_ALT", 0.0, -10000.0, 10000.0, "m", "Altitude of the world origin"),
+    fparam("SIM_TERR_AMP", 0.6, 0.0, 20.0, "m", "Amplitude of the gentle hills beyond the landing pad"),
+    fparam("SIM_TERR_PAD", 30.0, 0.0, 500.0, "m", "Radius of the flat pad around the Home-base"),
+    iparam("SIM_SEED", 1, 0, 2**31 - 1, "", "Seed of terrain and sensor noise"),
+]
+
+AIRFRAME = [
+    # "Prototype and design considerations", "Science payload and platform's design"
+    fparam("SIM_MASS", 1.1, 0.1, 20.0, "kg", "Cobot baseline mass"),
+    fparam("SIM_SIZE_X", 0.4, 0.05, 2.0, "m", "Cobot length"),
+    fparam("SIM_SIZE_Y", 0.4, 0.05, 2.0, "m", "Cobot width"),
+    fparam("SIM_SIZE_Z", 0.2, 0.02, 1.0, "m", "Cobot height"),
+    fparam("SIM_ARM_C", 0.1, 0.01, 1.0, "m", "Rotor offset along x and y from the centre (c = a/sqrt 2)"),
+    fparam("SIM_PROP_D", 0.1524, 0.02, 1.0, "m", "Propeller diameter (6 inch)"),
+    fparam("SIM_PROP_CT", 0.1, 0.01, 0.5, "", "Propeller thrust coefficient, T = CT rho n^2 D^4 (n in rev/s)"),
+    fparam("SIM_ETA_P", 0.6, 0.05, 1.0, "", "Propeller efficiency (Dynamic model)"),
+    fparam("SIM_ETA_M", 0.85, 0.05, 1.0, "", "Motor efficiency (Dynamic model)"),
+    fparam("SIM_ETA_C", 0.95, 0.05, 1.0, "", "Motor controller efficiency (Dynamic model)"),
+    fparam("SIM_MOT_KV", 2300.0, 100.0, 10000.0, "rpm/V", "Motor velocity constant (EMax 2300 kV)"),
+    fparam("SIM_MOT_R", 0.1, 0.001, 5.0, "ohm", "Motor winding resistance"),
+    fparam("SIM_MOT_TAU", 0.02, 0.001, 1.0, "s", "Time constant of the motor speed response"),
+    fparam("SIM_CD", 2.1, 0.0, 5.0, "", "Body drag coefficient on Titan (Energy efficiency analysis)"),
+    fparam("SIM_DRAG_H", 0.08, 0.0, 1.0, "m", "Drag height h, flying: rotor to base"),
+    fparam("SIM_DRAG_L", 0.2, 0.0, 1.0, "m", "Drag radius l of the cylindrical shell"),
+    fparam("SIM_DRAG_W", 0.4, 0.0, 2.0, "m", "Drag width w of the cylinder"),
+    fparam("SIM_FRICTION", 0.8, 0.0, 2.0, "", "Ground friction coefficient"),
+    # Battery: "three-cell Li-ion, 2200 mAh"
+    iparam("SIM_BAT_CELLS", 3, 1, 12, "", "Battery cells in series"),
+    fparam("SIM_BAT_CAP", 2200.0, 10.0, 100000.0, "mAh", "Battery capacity"),
+    fparam("SIM_BAT_R", 0.05, 0.0, 2.0, "ohm", "Battery internal resistance"),
+    # Avionics loads of the baseline power budget, W
+    fparam("SIM_P_THERMOC", 1.0, 0.0, 50.0, "W", "Thermocouple"),
+    fparam("SIM_P_RADMON", 0.1, 0.0, 50.0, "W", "Radiation monitor"),
+    fparam("SIM_P_AUTOPIL", 1.0, 0.0, 50.0, "W", "Autopilot and IMU"),
+    fparam("SIM_P_COMPUTER", 3.0, 0.0, 50.0, "W", "Companion computer"),
+    fparam("SIM_P_CAMERAS", 1.0, 0.0, 50.0, "W", "Stereo cameras"),
+    fparam("SIM_P_RADIO", 4.0, 0.0, 50.0, "W", "Radio"),
+    # Heater from the insulation formula ("Thermal insulation analysis")
+    fparam("SIM_INS_K", 0.004, 0.0001, 1.0, "W/mK", "Aerogel thermal conductivity"),
+    fparam("SIM_INS_R1", 0.1, 0.01, 1.0, "m", "Inner radius of the insulating shell"),
+    fparam("SIM_INS_THICK", 0.01, 0.001, 0.5, "m", "Aerogel thickness"),
+    fparam("SIM_T_INSIDE", 273.15, 200.0, 350.0, "K", "Interior temperature kept by the heater"),
+    fparam("SIM_HEATER_EFF", 0.95, 0.05, 1.0, "", "Heater efficiency"),
+]
+
+SENSORS = [
+    fparam("SIM_ACC_NOISE", 0.05, 0.0, 5.0, "m/s^2", "Accelerometer white noise (1 sigma)"),
+    fparam("SIM_GYRO_NOISE", 0.004, 0.0, 1.0, "rad/s", "Gyroscope white noise"),
+    fparam("SIM_GYRO_BIAS_RW", 0.0002, 0.0, 0.1, "rad/s/sqrt(s)", "Gyroscope bias random walk"),
+    fparam("SIM_BARO_NOISE", 0.1, 0.0, 10.0, "m", "Barometric altitude noise"),
+    fparam("SIM_MAG_NOISE", 0.00002, 0.0, 1.0, "gauss", "Magnetometer noise"),
+    fparam("SIM_NAV_RATE", 10.0, 1.0, 250.0, "Hz", "Rate of the navigation (VIO) fix"),
+    fparam("SIM_NAV_NOISE", 0.03, 0.0, 10.0, "m", "Navigation fix position white noise"),
+    fparam("SIM_NAV_DRIFT", 0.002, 0.0, 1.0, "m/sqrt(s)", "Navigation fix position random walk (VIO drift)"),
+    fparam("SIM_NAV_VNOISE", 0.02, 0.0, 5.0, "m/s", "Navigation fix velocity noise"),
+]
+
+LOCKSTEP = [
+    fparam("SIM_RATE", 250.0, 10.0, 2000.0, "Hz", "Physics and HIL rate"),
+    fparam("SIM_LOCK_TMO", 1.0, 0.01, 60.0, "s", "Wall time a vehicle may stay silent before it leaves the barrier"),
+]
+
+ALL: list[ParamSpec] = TITAN + AIRFRAME + SENSORS + LOCKSTEP

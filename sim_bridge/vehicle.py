@@ -1,0 +1,119 @@
+"""One simulated Cobot: motors, rotor and drag forces, battery and sensors around a pybullet body.
+
+`apply_controls` turns the flight software's normalized motor commands into rotor speeds (first
+order toward the DC motor's steady speed at the battery's voltage), thrust and reaction torque
+at each rotor, body drag, and the electrical power the rotors and avionics draw. `sense` builds
+the HIL step from the body's state after pybullet has advanced it.
+"""
+
+from __future__ import annotations
+
+import math
+
+from fsw.core.geo import GeoOrigin
+from fsw.core.params import ParamStore
+from fsw.core.rotation import (
+    Vec, cross, dot, enu_flu_to_ned_frd, enu_to_ned, flu_to_frd, norm, q_rotate, q_rotate_inv,
+)
+from hil.contract import BatteryReading, SensorStep, TruthState
+from sim_bridge.airframe import Airframe, avionics_power
+from sim_bridge.battery import Battery
+from sim_bridge.sensors import SensorSuite
+from sim_bridge.world import World
+
+MOTORS = 4
+
+
+class SimVehicle:
+    def __init__(self, sysid: int, world: World, airframe: Airframe, params: ParamStore,
+                 origin: GeoOrigin, spawn: Vec, soc: float):
+        self.sysid = sysid
+        self.world = world
+        self.af = airframe
+        self.origin = origin
+        self.body = world.add_box(airframe.mass, airframe.size, spawn, params["SIM_FRICTION"])
+        self.battery = Battery(int(params["SIM_BAT_CELLS"]), params["SIM_BAT_CAP"], params["SIM_BAT_R"], soc)
+        self.avionics_w = avionics_power(params)
+        self.sensors = SensorSuite(params, origin, seed=int(params["SIM_SEED"]) * 1000 + sysid)
+        self.nav_period = 1.0 / params["SIM_NAV_RATE"]
+        self.omega = [0.0] * MOTORS
+        self.controls = [0.0] * MOTORS
+        self.armed = False
+        self.rotor_power = 0.0
+        self._prev_vel: Vec = (0.0, 0.0, 0.0)
+        self._next_nav = 0.0
+        self._next_battery = 0.0
+        self.state = world.state(self.body)
+
+    def cut_motors(self) -> None:
+        self.controls = [0.0] * MOTORS
+        self.armed = False
+
+    def set_controls(self, controls: list[float], armed: bool) -> None:
+        self.armed = armed
+        self.controls = [min(max(c, 0.0), 1.0) if armed and math.isfinite(c) else 0.0 for c in controls[:MOTORS]]
+
+    def apply_controls(self, dt: float) -> None:
+        af = self.af
+        pos, q_enu_flu, vel, _ = self.state
+        voltage = self.battery.voltage
+        alpha = min(dt / af.tau_motor, 1.0)
+        force_b = [0.0, 0.0, 0.0]  # FLU body
+        torque_b = [0.0, 0.0, 0.0]
+        vel_b = q_rotate_inv(q_enu_flu, vel)  # FLU
+        power = 0.0
+        for i in range(MOTORS):
+            target = af.motor_speed(self.controls[i], voltage)
+            w = self.omega[i] + (target - self.omega[i]) * alpha
+            self.omega[i] = w
+            f = af.k_t * w * w
+            x_frd, y_frd = af.rotor_xy[i]
+            arm = (x_frd, -y_frd, 0.0)  # FLU position of the rotor
+            force_b[2] += f
+            t = cross(arm, (0.0, 0.0, f))
+            torque_b[0] += t[0]
+            torque_b[1] += t[1]
+            torque_b[2] -= af.spin[i] * af.k_tau * f  # FRD z is down, FLU z is up
+            axial = vel_b[2]  # climbing along the thrust axis: air enters the disk from above
+            edgewise = math.hypot(vel_b[0], vel_b[1])
+            power += af.rotor_power(f, axial, edgewise)
+        speed = norm(vel)
+        drag_w: Vec = (0.0, 0.0, 0.0)
+        if speed > 1e-6:
+            sin_alpha = dot(vel_b, (0.0, 0.0, 1.0)) / speed
+            k = -0.5 * af.cd * af.rho * af.drag_area(sin_alpha) * speed
+            drag_w = (k * vel[0], k * vel[1], k * vel[2])
+        thrust_w = q_rotate(q_enu_flu, tuple(force_b))
+        force_w = (thrust_w[0] + drag_w[0], thrust_w[1] + drag_w[1], thrust_w[2] + drag_w[2])
+        torque_w = q_rotate(q_enu_flu, tuple(torque_b))
+        self.world.apply(self.body, pos, force_w, torque_w)
+        self.rotor_power = power
+        self.battery.draw(power + self.avionics_w, dt)
+
+    def refresh(self) -> None:
+        """Read the body's state without sensing (a vehicle whose flight software is gone)."""
+        self.state = self.world.state(self.body)
+
+    def sense(self, time_usec: int, dt: float) -> SensorStep:
+        self.state = self.world.state(self.body)
+        pos, q_enu_flu, vel, ang = self.state
+        q = enu_flu_to_ned_frd(q_enu_flu)
+        rates = flu_to_frd(q_rotate_inv(q_enu_flu, ang))
+        vel_ned = enu_to_ned(vel)
+        prev = self._prev_vel
+        accel_ned = ((vel_ned[0] - prev[0]) / dt, (vel_ned[1] - prev[1]) / dt, (vel_ned[2] - prev[2]) / dt)
+        self._prev_vel = vel_ned
+        east, north, up = pos
+        lat, lon, alt = self.origin.to_global(north, east, up)
+        truth = TruthState(q, rates, lat, lon, alt, vel_ned, accel_ned)
+        imu = self.sensors.imu(q, rates, accel_ned, alt, dt)
+        t = time_usec * 1e-6
+        fix = None
+        if t >= self._next_nav:
+            self._next_nav = t + self.nav_period
+            fix = self.sensors.nav_fix(north, east, up, vel_ned, self.nav_period)
+        battery = None
+        if t >= self._next_battery:
+            self._next_battery = t + self.nav_period
+            battery = BatteryReading(self.battery.voltage, self.battery.current, 0.0)
+        return SensorStep(time_usec, imu, truth, fix, battery)

@@ -1,0 +1,73 @@
+"""A real swarm for integration tests: `shapeshifter launch` as a user runs it.
+
+One swarm (3 cobots, cobot 3 with a nearly empty battery) serves the whole session; it runs
+faster than real time. Its teardown checks what a user relies on: SIGTERM stops every process
+within the grace period with exit status 0 and leaves no orphan.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+LOW_BATTERY_SYSID = 3
+SPEED = "3"
+
+
+def _children_of(pid: int) -> list[int]:
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True).stdout
+    return [int(x) for x in out.split()]
+
+
+def _wait_for_status(log: Path, needle: str, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if log.exists() and needle in log.read_text(errors="replace"):
+            return
+        time.sleep(0.2)
+    raise TimeoutError(f"{needle!r} not seen in {log} within {timeout} s:\n{log.read_text(errors='replace')[-3000:]}")
+
+
+@pytest.fixture(scope="session")
+def swarm(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("swarm")
+    out = run_dir / "launcher.out"
+    with open(out, "wb") as f:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "fsw.cli", "launch", "--cobots", "3", "--speed", SPEED, "--run-dir", str(run_dir),
+             "--battery", f"{LOW_BATTERY_SYSID}=0.1", "--no-table"],
+            stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    try:
+        # the status table shows every cobot in the barrier once the sim reports 3 members
+        _wait_for_status(out, "lockstep      3", 60)
+        children = _children_of(proc.pid)
+        yield {"proc": proc, "run_dir": run_dir, "children": children}
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            code = proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            raise AssertionError("launcher did not stop within 10 s of SIGTERM")
+        alive = [pid for pid in children if _alive(pid)]
+        assert code == 0, out.read_text(errors="replace")[-3000:]
+        assert not alive, f"orphan processes after shutdown: {alive}"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # a zombie is gone for our purposes
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except OSError:
+        return False

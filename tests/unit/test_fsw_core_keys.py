@@ -1,0 +1,50 @@
+"""Zenoh key layout of a swarm."""
+
+import pytest
+
+from fsw.core.keys import DEFAULT_SWARM, HOMEBASE_NODE, SIM_NODE, Keys, cobot_node, sysid_of_cobot_node
+
+
+def test_default_swarm_layout():
+    k = Keys()
+    assert k.swarm == DEFAULT_SWARM == "titan"
+    assert k.root == "ss/titan"
+    assert k.alive("cobot-1") == "ss/titan/alive/cobot-1"
+    assert k.hil_sensor(3) == "ss/titan/hil/3/sensor"
+    assert k.hil_actuator("*") == "ss/titan/hil/*/actuator"
+    assert k.radio("homebase") == "ss/titan/radio/homebase"
+    assert k.status("sim") == "ss/titan/status/sim"
+    assert k.clock == "ss/titan/sim/clock"
+    assert k.links == "ss/titan/sim/links"
+    assert k.faults == "ss/titan/ctl/faults"
+
+
+def test_other_swarm():
+    k = Keys("test-run_2")
+    assert k.alive("x") == "ss/test-run_2/alive/x"
+
+
+@pytest.mark.parametrize("bad", ["", "a/b", "a*", "$x", "a?", "#"])
+def test_invalid_swarm_names(bad):
+    with pytest.raises(ValueError):
+        Keys(bad)
+
+
+def test_parsers_invert_builders():
+    k = Keys("s1")
+    for sysid in (1, 7, 250):
+        assert k.sysid_of_hil(k.hil_sensor(sysid)) == sysid
+        assert k.sysid_of_hil(k.hil_actuator(sysid)) == sysid
+        node = cobot_node(sysid)
+        assert k.node_of(k.alive(node)) == node
+        assert k.node_of(k.radio(node)) == node
+        assert sysid_of_cobot_node(node) == sysid
+
+
+def test_cobot_node_names():
+    assert cobot_node(12) == "cobot-12"
+    assert sysid_of_cobot_node(HOMEBASE_NODE) is None
+    assert sysid_of_cobot_node(SIM_NODE) is None
+    assert sysid_of_cobot_node("cobot-") is None
+    assert sysid_of_cobot_node("cobot-x1") is None
+    assert sysid_of_cobot_node("xcobot-1") is None
