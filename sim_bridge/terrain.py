@@ -22,7 +22,7 @@ class Terrain:
         x, y = np.meshgrid(axis, axis, indexing="xy")  # heights[row=y][col=x]
         rng = np.random.default_rng(seed)
         h = np.zeros_like(x)
-        for _ in range(6):  # a few long, low undulations: slopes stay within about a degree
+        for _ in range(6):  # a few long, low undulations: slopes stay within a few degrees
             wavelength = rng.uniform(40.0, 120.0)
             angle = rng.uniform(0, math.pi)
             phase = rng.uniform(0, 2 * math.pi)

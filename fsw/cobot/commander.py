@@ -212,7 +212,7 @@ class Commander:
         else:
             delay = self.p["COM_DISARM_PRFLT"]
             since = self._armed_at if self._armed_at is not None else now
-        if delay >= 0 and now - since >= delay * 1e6:
+        if delay > 0 and now - since >= delay * 1e6:
             self.arming.handle(ArmingEvent.AUTO_DISARM)
             self._after_disarm()
 

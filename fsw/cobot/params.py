@@ -65,7 +65,7 @@ POSITION = [
     fparam("MPC_XY_CRUISE", 1.7, 0.0, 20.0, "m/s", "Cruise speed of auto modes (report's optimal 1.7 m/s)"),
     fparam("MPC_Z_VEL_MAX_UP", 2.0, 0.1, 8.0, "m/s", "Max climb rate"),
     fparam("MPC_Z_VEL_MAX_DN", 1.0, 0.1, 4.0, "m/s", "Max descent rate"),
-    fparam("MPC_ACC_HOR", 1.0, 0.1, 10.0, "m/s^2", "Horizontal acceleration of auto setpoints"),
+    fparam("MPC_ACC_HOR", 0.8, 0.1, 10.0, "m/s^2", "Horizontal acceleration of auto setpoints"),
     fparam("MPC_ACC_UP_MAX", 1.5, 0.1, 10.0, "m/s^2", "Max upward acceleration of auto setpoints"),
     fparam("MPC_ACC_DOWN_MAX", 0.8, 0.1, 10.0, "m/s^2", "Max downward acceleration of auto setpoints"),
     fparam("MPC_TILTMAX_AIR", 35.0, 5.0, 89.0, "deg", "Max tilt in the air"),
@@ -86,8 +86,8 @@ NAVIGATOR = [
 ]
 
 COMMANDER = [
-    fparam("COM_DISARM_LAND", 2.0, -1.0, 20.0, "s", "Auto-disarm this long after landing (-1: never)"),
-    fparam("COM_DISARM_PRFLT", 10.0, -1.0, 60.0, "s", "Auto-disarm if no takeoff this long after arming"),
+    fparam("COM_DISARM_LAND", 2.0, -1.0, 20.0, "s", "Auto-disarm this long after landing (<= 0: never)"),
+    fparam("COM_DISARM_PRFLT", 10.0, -1.0, 60.0, "s", "Auto-disarm if no takeoff this long after arming (<= 0: never)"),
     fparam("LNDMC_Z_VEL_MAX", 0.25, 0.05, 5.0, "m/s", "Land detector: max vertical speed"),
     fparam("LNDMC_XY_VEL_MAX", 0.5, 0.05, 5.0, "m/s", "Land detector: max horizontal speed"),
     fparam("LNDMC_TRIG_TIME", 1.0, 0.1, 10.0, "s", "Land detector: time the conditions must hold"),

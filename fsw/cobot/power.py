@@ -26,7 +26,7 @@ class BatteryEstimator:
 
     def update(self, time_usec: int, reading: BatteryReading) -> Battery:
         if self.last_time is not None:
-            self.consumed_mah += max(reading.current_a, 0.0) * (time_usec - self.last_time) / 3.6e9
+            self.consumed_mah += max(reading.current_a, 0.0) * (time_usec - self.last_time) / 3.6e6
         self.last_time = time_usec
         if self.initial is None:
             self.initial = self.voltage_soc(reading.voltage_v, reading.current_a)

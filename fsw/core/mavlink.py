@@ -34,10 +34,12 @@ class Codec:
         self.compid = compid
 
     def encode(self, msg: MAVLinkMessage) -> bytes:
-        return msg.pack(self.mav)
+        data = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256  # pack() does not advance it; receivers count loss by it
+        return data
 
     def encode_all(self, msgs: Iterable[MAVLinkMessage]) -> bytes:
-        return b"".join(m.pack(self.mav) for m in msgs)
+        return b"".join(self.encode(m) for m in msgs)
 
 
 class DatagramParser:

@@ -97,8 +97,8 @@ class ParamStore:
         spec = self._specs.get(name)
         if spec is None:
             raise ParamError(f"unknown parameter {name}")
-        if isinstance(value, float) and math.isnan(value):
-            raise ParamError(f"{name}: NaN is not a value")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ParamError(f"{name}: {value} is not a finite value")
         if spec.type == INT:
             if float(value) != int(value):
                 raise ParamError(f"{name} is an integer parameter, got {value}")

@@ -12,6 +12,8 @@ from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync
 
+from tests.integration.ground import Sprayer, node_status
+
 pytestmark = pytest.mark.integration
 
 
@@ -25,6 +27,20 @@ async def first(agen, pred, timeout: float):
 
 
 async def test_takeoff_hold_land_autodisarm(swarm):
+    """The flight of the foundation issue, with hostile datagrams hitting every UDP port throughout."""
+    sprayer = Sprayer()
+    before = (await node_status("homebase")).dropped
+    sprayer.start()
+    try:
+        await _fly()
+    finally:
+        sprayer.stop()
+    assert sprayer.sent > 1000
+    after = (await node_status("homebase")).dropped
+    assert after - before >= sprayer.sent // 2  # every datagram carried at least one broken frame
+
+
+async def _fly():
     cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     async with Mavsdk(cfg) as mavsdk:
         await mavsdk.add_any_connection("udpin://0.0.0.0:14540")

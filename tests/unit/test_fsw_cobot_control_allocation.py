@@ -55,9 +55,9 @@ def test_effectiveness_of_param_geometry(geometry):
 
 def test_degenerate_geometry_refused():
     with pytest.raises(ValueError):
-        effectiveness([(0.1, 0.1, 0.01), (0.1, -0.1, -0.01), (0.1, -0.1, 0.01), (0.1, 0.1, -0.01)])  # no rotor behind
+        effectiveness([(0.0, 0.1, 0.01), (0.0, -0.1, -0.01), (0.0, -0.1, 0.01), (0.0, 0.1, -0.01)])  # no pitch arm
     with pytest.raises(ValueError):
-        Mixer([(0.1, 0.1, 0.01), (-0.1, -0.1, 0.01), (0.1, -0.1, -0.01), (-0.1, 0.1, -0.01)])  # singular
+        Mixer([(-0.1, 0.1, -0.01), (-0.1, -0.1, 0.01), (0.1, -0.1, 0.01), (0.1, 0.1, -0.01)])  # yaw row = roll row: singular
 
 
 @pytest.mark.parametrize("thrust", [0.0, 0.0068, 0.3, 0.5, 1.0])

@@ -33,7 +33,7 @@ def test_valid_frame(codec):
     msgs = p.parse(heartbeat(codec))
     assert len(msgs) == 1
     m = msgs[0]
-    assert m.id == mav.MAVLINK_MSG_ID_HEARTBEAT
+    assert m.get_msgId() == mav.MAVLINK_MSG_ID_HEARTBEAT
     assert m.get_srcSystem() == 7 and m.get_srcComponent() == 1
     assert m.type == mav.MAV_TYPE_QUADROTOR and m.autopilot == mav.MAV_AUTOPILOT_PX4
     assert (p.received, p.dropped) == (1, 0)
@@ -42,7 +42,7 @@ def test_valid_frame(codec):
 def test_concatenated_frames(codec):
     p = DatagramParser()
     msgs = p.parse(heartbeat(codec) + command(codec) + heartbeat(codec))
-    assert [m.id for m in msgs] == [mav.MAVLINK_MSG_ID_HEARTBEAT, mav.MAVLINK_MSG_ID_COMMAND_LONG,
+    assert [m.get_msgId() for m in msgs] == [mav.MAVLINK_MSG_ID_HEARTBEAT, mav.MAVLINK_MSG_ID_COMMAND_LONG,
                                    mav.MAVLINK_MSG_ID_HEARTBEAT]
     assert msgs[1].param1 == 1.0
     assert (p.received, p.dropped) == (3, 0)
@@ -71,7 +71,7 @@ def test_truncated_frame_dropped_and_next_datagram_parses(codec, cut):
     assert p.dropped == 1 and p.received == 0
     # a truncated frame never swallows the start of the next datagram
     msgs = p.parse(command(codec))
-    assert [m.id for m in msgs] == [mav.MAVLINK_MSG_ID_COMMAND_LONG]
+    assert [m.get_msgId() for m in msgs] == [mav.MAVLINK_MSG_ID_COMMAND_LONG]
     assert (p.received, p.dropped) == (1, 1)
 
 

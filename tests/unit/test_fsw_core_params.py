@@ -120,13 +120,13 @@ def test_int_param_refuses_fraction(fsw):
 @pytest.mark.parametrize("name", ["MPC_XY_P", "MAV_SYS_ID"])
 def test_nan_refused(fsw, name):
     before = fsw[name]
-    with pytest.raises(ParamError, match="NaN"):
+    with pytest.raises(ParamError, match="(?i)nan"):
         fsw.set(name, math.nan)
     assert fsw[name] == before
 
 
 @pytest.mark.parametrize("name,value", [
-    ("MPC_XY_P", 5.0001), ("MPC_XY_P", -0.1), ("MPC_XY_P", math.inf), ("MPC_XY_P", -math.inf),
+    ("MPC_XY_P", 5.0001), ("MPC_XY_P", -0.1),
     ("MAV_SYS_ID", 0), ("MAV_SYS_ID", 251), ("BAT_LOW_THR", 0.1),
 ])
 def test_out_of_range_refused_with_reason(fsw, name, value):
@@ -222,3 +222,12 @@ def test_no_path_never_writes(tmp_path, monkeypatch):
     store = ParamStore(SIM_PARAMS)
     store.set("SIM_RHO", 1.2)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("value", [math.inf, -math.inf])
+def test_infinite_refused(fsw, value):
+    for name in ("MPC_XY_P", "MAV_SYS_ID"):
+        before = fsw[name]
+        with pytest.raises(ParamError, match="not a finite value"):
+            fsw.set(name, value)
+        assert fsw[name] == before

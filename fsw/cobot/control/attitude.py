@@ -19,7 +19,8 @@ def _canonical(q: Quat) -> Quat:
 
 class AttitudeController:
     def __init__(self, p: Vec, yaw_weight: float, rate_max: Vec):
-        self.p = p
+        # PX4 compensates the yaw weight's rescaling of the yaw output in the gain
+        self.p = (p[0], p[1], p[2] / yaw_weight) if yaw_weight > 1e-4 else p
         self.yaw_weight = yaw_weight
         self.rate_max = rate_max
 

@@ -1,5 +1,6 @@
 """Setpoint ramp for auto modes: moves a position setpoint toward its goal with limited speed
-and acceleration, braking on sqrt(2 a d) so it stops on the goal without overshoot, and gives
+and acceleration, braking on sqrt(2 a d) so it stops on the goal (the discrete step overshoots by
+millimetres to a couple of centimetres before the final snap), and gives
 the velocity feed-forward that goes with it."""
 
 from __future__ import annotations

@@ -1,0 +1,89 @@
+"""Battery estimator: load-compensated initial state of charge and warning levels."""
+
+import pytest
+
+from fsw.cobot.params import ALL
+from fsw.cobot.power import BatteryEstimator
+from fsw.core.mavlink import mav
+from fsw.core.params import ParamStore
+from hil.contract import BatteryReading
+
+
+@pytest.fixture
+def params():
+    return ParamStore(ALL)
+
+
+@pytest.fixture
+def est(params):
+    return BatteryEstimator(params)
+
+
+def test_unknown_before_first_reading(est):
+    assert est.state.remaining == -1.0
+    assert est.state.warning == mav.MAV_BATTERY_CHARGE_STATE_UNDEFINED
+
+
+@pytest.mark.parametrize("cell,soc", [(4.05, 1.0), (3.5, 0.0), (3.775, 0.5), (4.3, 1.0), (3.0, 0.0)])
+def test_voltage_soc_unloaded(est, cell, soc):
+    assert est.voltage_soc(3 * cell, 0.0) == pytest.approx(soc)
+
+
+def test_voltage_soc_compensates_load(est, params):
+    r = params["BAT1_R_INTERNAL"]
+    loaded_v = 3 * 3.775 - 10.0 * r  # sagged terminal voltage at 10 A
+    assert est.voltage_soc(loaded_v, 10.0) == pytest.approx(0.5)
+    assert est.voltage_soc(loaded_v, 0.0) < 0.5
+
+
+def test_first_reading_sets_remaining_from_voltage(est):
+    b = est.update(1_000_000, BatteryReading(3 * 3.775, 0.0, 20.0))
+    assert b.remaining == pytest.approx(0.5)
+    assert b.voltage == pytest.approx(3 * 3.775) and b.current == 0.0
+    assert b.warning == mav.MAV_BATTERY_CHARGE_STATE_OK
+    assert est.state is b
+
+
+def test_remaining_does_not_jump_with_voltage_after_start(est):
+    est.update(0, BatteryReading(12.15, 0.0, 0.0))
+    b = est.update(100_000, BatteryReading(10.6, 0.0, 0.0))  # voltage sag with no current reported
+    assert b.remaining == pytest.approx(1.0)
+
+
+def test_remaining_never_increases_and_never_negative(est):
+    est.update(0, BatteryReading(3 * 3.6, 0.0, 0.0))
+    last = est.state.remaining
+    for i in range(1, 50):
+        b = est.update(i * 3_600_000_000, BatteryReading(3 * 3.6, 50.0, 0.0))
+        assert 0.0 <= b.remaining <= last
+        last = b.remaining
+    assert est.update(50 * 3_600_000_000, BatteryReading(3 * 3.6, -5.0, 0.0)).remaining == last  # charging ignored
+
+
+def test_consumed_grows_with_current(est):
+    est.update(0, BatteryReading(12.0, 10.0, 0.0))
+    a = est.update(1_000_000, BatteryReading(12.0, 10.0, 0.0)).consumed_mah
+    b = est.update(2_000_000, BatteryReading(12.0, 10.0, 0.0)).consumed_mah
+    assert 0 < a < b
+    assert b == pytest.approx(2 * a)
+
+
+def test_no_capacity_uses_voltage(params):
+    params.set("BAT1_CAPACITY", -1.0)
+    est = BatteryEstimator(params)
+    est.update(0, BatteryReading(3 * 4.05, 0.0, 0.0))
+    assert est.update(1000, BatteryReading(3 * 3.775, 0.0, 0.0)).remaining == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("remaining,state", [
+    (0.9, mav.MAV_BATTERY_CHARGE_STATE_OK), (0.15, mav.MAV_BATTERY_CHARGE_STATE_OK),
+    (0.149, mav.MAV_BATTERY_CHARGE_STATE_LOW), (0.069, mav.MAV_BATTERY_CHARGE_STATE_CRITICAL),
+    (0.049, mav.MAV_BATTERY_CHARGE_STATE_EMERGENCY), (0.0, mav.MAV_BATTERY_CHARGE_STATE_EMERGENCY),
+])
+def test_warning_levels(est, remaining, state):
+    assert est.warning(remaining) == state
+
+
+def test_warning_follows_params(est, params):
+    params.set("BAT_LOW_THR", 0.3)
+    assert est.warning(0.25) == mav.MAV_BATTERY_CHARGE_STATE_LOW
