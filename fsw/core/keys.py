@@ -33,14 +33,6 @@ class Keys:
     def clock(self) -> str:
         return f"{self.root}/sim/clock"
 
-    @property
-    def links(self) -> str:
-        return f"{self.root}/sim/links"
-
-    @property
-    def faults(self) -> str:
-        return f"{self.root}/ctl/faults"
-
     def node_of(self, key: str) -> str:
         """The last path element of a key: the node name of `alive/<node>` or `radio/<node>`."""
         return key.rsplit("/", 1)[-1]

@@ -19,11 +19,12 @@ from fsw.core.transport import Transport, TransportError
 NodeMain = Callable[[Transport, asyncio.Event], Awaitable[int]]
 
 
-def setup_logging(name: str, log_dir: Path | None, level: int = logging.INFO) -> None:
+def setup_logging(name: str, run_dir: Path | None, level: int = logging.INFO) -> None:
+    """Log to stderr and, with a run folder, to <run_dir>/logs/<name>.log."""
     handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
-    if log_dir is not None:
-        log_dir.mkdir(parents=True, exist_ok=True)
-        handlers.append(logging.FileHandler(log_dir / f"{name}.log"))
+    if run_dir is not None:
+        (run_dir / "logs").mkdir(parents=True, exist_ok=True)
+        handlers.append(logging.FileHandler(run_dir / "logs" / f"{name}.log"))
     logging.basicConfig(level=level, format=f"%(asctime)s {name} %(name)s %(levelname)s %(message)s",
                         handlers=handlers, force=True)
 

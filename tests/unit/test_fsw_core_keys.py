@@ -15,8 +15,6 @@ def test_default_swarm_layout():
     assert k.radio("homebase") == "ss/titan/radio/homebase"
     assert k.status("sim") == "ss/titan/status/sim"
     assert k.clock == "ss/titan/sim/clock"
-    assert k.links == "ss/titan/sim/links"
-    assert k.faults == "ss/titan/ctl/faults"
 
 
 def test_other_swarm():
