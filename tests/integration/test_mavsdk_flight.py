@@ -58,10 +58,8 @@ async def _fly():
         # hold for 5 s of simulation time (wall time here is shorter, the swarm runs faster)
         samples = []
         async with aclosing(telemetry.subscribe_position()) as positions:
-            start = None
             async for p in positions:
                 samples.append(p.relative_altitude_m)
-                start = start or time.monotonic()
                 if len(samples) >= 26:  # GLOBAL_POSITION_INT at 5 Hz of sim time: 26 samples span 5 s
                     break
         assert all(abs(a - takeoff_alt) < 0.5 for a in samples), samples
