@@ -19,7 +19,7 @@ from fsw.cobot.control.position import PositionController, PositionGains
 from fsw.cobot.control.rate import RateController, RateGains
 from fsw.cobot.estimator import GroundTruthEstimator
 from fsw.cobot.land_detector import LandDetector
-from fsw.cobot.navigator import Navigator
+from fsw.cobot.navigator import Navigator, RtlPhase
 from fsw.cobot.power import BatteryEstimator
 from fsw.cobot.topics import Battery, Home, LandedState, NavState, VehicleState
 from hil.contract import SensorStep
@@ -175,7 +175,7 @@ class FlightSoftware:
             value = LandedState.ON_GROUND
         elif nav_state is NavState.AUTO_TAKEOFF:
             value = LandedState.TAKEOFF
-        elif nav_state is NavState.AUTO_LAND or (nav_state is NavState.AUTO_RTL and self.navigator.rtl_phase.value == "land"):
+        elif nav_state is NavState.AUTO_LAND or (nav_state is NavState.AUTO_RTL and self.navigator.rtl_phase is RtlPhase.LAND):
             value = LandedState.LANDING
         else:
             value = LandedState.IN_AIR

@@ -18,7 +18,7 @@ from fsw.core.mavlink import (
 )
 from fsw.core.params import INT, ParamError, ParamStore
 from fsw.core.rotation import q_to_euler
-from fsw.cobot.commander import FORCE_MAGIC, Answer
+from fsw.cobot.commander import FORCE_MAGIC, Answer, ArmingState
 from fsw.cobot.flight import FlightSoftware
 from fsw.cobot.topics import NavState
 
@@ -252,7 +252,7 @@ class MavlinkEndpoint:
             base |= mav.MAV_MODE_FLAG_SAFETY_ARMED
         base |= mav.MAV_MODE_FLAG_STABILIZE_ENABLED | mav.MAV_MODE_FLAG_GUIDED_ENABLED | mav.MAV_MODE_FLAG_AUTO_ENABLED
         status = mav.MAV_STATE_ACTIVE if cmd.armed else mav.MAV_STATE_STANDBY
-        if cmd.arming.state.value == "init":
+        if cmd.arming.state is ArmingState.INIT:
             status = mav.MAV_STATE_BOOT
         return self.codec.mav.heartbeat_encode(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, base, self.custom_mode(), status)
 

@@ -68,12 +68,10 @@ class CobotNode:
         t.subscribe(self.keys.radio(HOMEBASE_NODE), self._on_radio)
         t.declare_presence(self.keys.alive(self.node))
         log.info("cobot %d up, waiting for the simulator", self.sysid)
-        stopper = asyncio.ensure_future(stop.wait())
+        stopper = asyncio.create_task(self._wake_on(stop))
         try:
             while not stop.is_set():
-                waker = asyncio.ensure_future(self._wake.wait())
-                await asyncio.wait((waker, stopper), return_when=asyncio.FIRST_COMPLETED)
-                waker.cancel()
+                await self._wake.wait()
                 if stop.is_set():
                     break
                 self._wake.clear()
@@ -94,6 +92,10 @@ class CobotNode:
         finally:
             stopper.cancel()
         return 0
+
+    async def _wake_on(self, stop: asyncio.Event) -> None:
+        await stop.wait()
+        self._wake.set()
 
     def _status_frame(self, now: int) -> bytes:
         fsw = self.fsw

@@ -8,10 +8,8 @@ from fsw.cobot.commander import (
     ARMABLE_MODES, ARMING_TABLE, FORCE_MAGIC, MODE_REQUIREMENTS, REQUIREMENT_TEXT, ArmingEvent,
     ArmingState, Commander, Conditions,
 )
-from fsw.cobot.params import ALL
 from fsw.cobot.topics import Battery, NavState
 from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_TEMPORARILY_REJECTED, RESULT_UNSUPPORTED, mav
-from fsw.core.params import ParamStore
 
 S = 1_000_000  # microseconds per second
 
@@ -23,11 +21,6 @@ def full_battery(remaining=1.0):
 def all_good() -> Conditions:
     return Conditions(position=True, home=True, manual=True, offboard=True, mission=True, imu=True,
                       nav_fix=True, landed=True, battery=full_battery())
-
-
-@pytest.fixture
-def params():
-    return ParamStore(ALL)
 
 
 @pytest.fixture

@@ -6,18 +6,11 @@ import pytest
 
 from fsw.cobot.control.position import PositionController, attitude_from_thrust
 from fsw.cobot.flight import position_gains
-from fsw.cobot.params import ALL
-from fsw.core.params import ParamStore
 from fsw.core.rotation import q_rotate, q_to_euler
 
 NAN = float("nan")
 DT = 0.02
 ZERO = (0.0, 0.0, 0.0)
-
-
-@pytest.fixture
-def params():
-    return ParamStore(ALL)
 
 
 @pytest.fixture

@@ -3,20 +3,13 @@
 import pytest
 
 from fsw.cobot.land_detector import LIFTOFF_HEIGHT_M, LandDetector
-from fsw.cobot.params import ALL
 from fsw.cobot.topics import VehicleState
-from fsw.core.params import ParamStore
 
 S = 1_000_000
 
 
 def vs(t, z=0.0, vel=(0.0, 0.0, 0.0)):
     return VehicleState(t, (0.0, 0.0, z), vel, (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0, 0.0, 0.0, True)
-
-
-@pytest.fixture
-def params():
-    return ParamStore(ALL)
 
 
 @pytest.fixture

@@ -5,9 +5,7 @@ import math
 import pytest
 
 from fsw.cobot.navigator import Navigator, RtlPhase
-from fsw.cobot.params import ALL
 from fsw.cobot.topics import Home, NavState, VehicleState
-from fsw.core.params import ParamStore
 
 DT = 0.02
 
@@ -18,11 +16,6 @@ def vs(pos=(0.0, 0.0, 0.0), vel=(0.0, 0.0, 0.0), yaw=0.0, alt=None):
 
 
 HOME = Home((0.0, 0.0, 0.0), 0.0, 0.0, 100.0, 0.0)
-
-
-@pytest.fixture
-def params():
-    return ParamStore(ALL)
 
 
 @pytest.fixture

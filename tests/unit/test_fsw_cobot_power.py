@@ -2,16 +2,9 @@
 
 import pytest
 
-from fsw.cobot.params import ALL
 from fsw.cobot.power import BatteryEstimator
 from fsw.core.mavlink import mav
-from fsw.core.params import ParamStore
 from hil.contract import BatteryReading
-
-
-@pytest.fixture
-def params():
-    return ParamStore(ALL)
 
 
 @pytest.fixture
