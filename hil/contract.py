@@ -24,11 +24,13 @@ NUM_CONTROLS = 16
 
 @dataclass(slots=True)
 class ImuSample:
-    accel: tuple[float, float, float]  # specific force, FRD, m/s^2
-    gyro: tuple[float, float, float]  # body rates, FRD, rad/s
-    mag: tuple[float, float, float]  # gauss, FRD
-    abs_pressure_hpa: float
-    pressure_alt: float
+    """One IMU/baro/mag sample. A field is None when that sensor produced no data this step
+    (an injected "off" failure); the simulator always fills every field."""
+    accel: tuple[float, float, float] | None  # specific force, FRD, m/s^2
+    gyro: tuple[float, float, float] | None  # body rates, FRD, rad/s
+    mag: tuple[float, float, float] | None  # gauss, FRD
+    abs_pressure_hpa: float | None
+    pressure_alt: float | None
     temperature_c: float
 
 

@@ -106,4 +106,13 @@ BATTERY = [
     fparam("BAT_EMERGEN_THR", 0.05, 0.03, 0.1, "", "Emergency battery level"),
 ]
 
-ALL: list[ParamSpec] = ROTOR_GEOMETRY + RATE + ATTITUDE + POSITION + NAVIGATOR + COMMANDER + BATTERY
+ESTIMATOR: list[ParamSpec] = [
+    # Estimator (PX4 attitude_estimator_q ATT_* / EKF2_* names).
+]
+
+FAILURE_INJECTION: list[ParamSpec] = [
+    # Failure injection (PX4 SYS_FAILURE_EN).
+]
+
+ALL: list[ParamSpec] = (ROTOR_GEOMETRY + RATE + ATTITUDE + POSITION + NAVIGATOR + COMMANDER + BATTERY + ESTIMATOR
+                        + FAILURE_INJECTION)
