@@ -6,6 +6,7 @@ import argparse
 import asyncio
 import logging
 import sys
+from pathlib import Path
 
 from fsw.core.cli_args import keys_from, name_value, non_negative_float, positive_float
 from fsw.core.keys import DEFAULT_SWARM
@@ -22,6 +23,13 @@ def _cobot_count(text: str) -> int:
     return value
 
 
+def _run_folder(text: str) -> Path:
+    path = Path(text)
+    if not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: no such folder")
+    return path
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="shapeshifter", description="Shapeshifter flight-software emulator: a Titan Cobot swarm that ground-control programs fly like PX4 SITL.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -34,16 +42,19 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--router", default=DEFAULT_ENDPOINT, help="Zenoh endpoint the router listens on (default %(default)s)")
     launch.add_argument("--battery", type=name_value, action="append", default=[], metavar="SYSID=FRACTION", help="initial state of charge of one Cobot, 0..1 (repeatable)")
     launch.add_argument("--no-table", action="store_true", help="print plain status lines instead of redrawing a table")
+    plot = sub.add_parser("plot", help="plot the telemetry logs (logs/cobot-K.tlog) of a run", description="Write PNG plots of every Cobot's telemetry log in a run folder: trajectory, attitude, battery, modes.")
+    plot.add_argument("run_dir", metavar="RUN_DIR", type=_run_folder, help="the run folder of a launch")
+    plot.add_argument("--out", metavar="DIR", type=Path, default=None, help="folder for the PNG files (default RUN_DIR/plots)")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command == "plot":
+        return _plot(args)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s launcher %(levelname)s %(message)s")
     if args.command == "launch":
-        from pathlib import Path
-
         from fsw.launcher import Launcher, default_run_dir
 
         keys = keys_from(parser, args)
@@ -62,6 +73,44 @@ def main(argv: list[str] | None = None) -> int:
                             table=sys.stdout.isatty() and not args.no_table)
         return asyncio.run(launcher.run())
     return 2
+
+
+def _plot(args: argparse.Namespace) -> int:
+    """`shapeshifter plot`: exit status 1 when there is no log, or a log is unreadable or has no data."""
+    from fsw.plot import find_tlogs
+
+    logs = find_tlogs(args.run_dir)
+    if not logs:
+        _complain(f"no telemetry logs (logs/cobot-*.tlog) in {args.run_dir}")
+        return 1
+    out_dir = args.out or args.run_dir / "plots"
+    results = [_plot_one(sysid, path, out_dir) for sysid, path in logs]
+    return 0 if all(results) else 1
+
+
+def _plot_one(sysid: int, path: Path, out_dir: Path) -> bool:
+    """Plot one Cobot's log and print the files written; False (with a message) if nothing was."""
+    from fsw.core.tlog import TlogError, read_tlog
+    from fsw.plot import plot_cobot, split_log
+
+    try:
+        tlog = read_tlog(path)
+        if tlog.truncated:
+            _complain(f"{path}: the last record is cut short; plotting what precedes it")
+        files = plot_cobot(split_log(sysid, tlog.records), out_dir)
+    except (TlogError, OSError) as exc:
+        _complain(str(exc))
+        return False
+    if not files:
+        _complain(f"{path}: no telemetry from system {sysid}")
+        return False
+    for file in files:
+        print(file)
+    return True
+
+
+def _complain(message: str) -> None:
+    print(f"shapeshifter: {message}", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     from fsw.cobot.node import CobotNode
 
     async def node(transport, stop):
-        return await CobotNode(args.sysid, params, transport, keys).run(stop)
+        return await CobotNode(args.sysid, params, transport, keys, args.run_dir).run(stop)
 
     return run_node(node, args.router)
 

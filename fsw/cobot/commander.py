@@ -15,6 +15,7 @@ from enum import Enum
 from fsw.core.fsm import StateMachine
 from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_TEMPORARILY_REJECTED, RESULT_UNSUPPORTED
 from fsw.core.params import ParamStore
+from fsw.cobot.failsafe import Action, Failsafe, Flags
 from fsw.cobot.topics import Battery, NavState
 
 log = logging.getLogger("commander")
@@ -46,29 +47,61 @@ ARMING_TABLE: dict[tuple[ArmingState, ArmingEvent], ArmingState] = {
     (ArmingState.STANDBY, ArmingEvent.DISARM): ArmingState.STANDBY,
 }
 
-# What a navigation state needs: "position" a valid local position, "home" a home position,
-# "manual" a manual-control (RC or MANUAL_CONTROL) stream, "offboard" an offboard setpoint
-# stream, "mission" a valid mission. Manual, offboard and mission inputs arrive with the mission
-# and offboard work; until then those modes are refused for want of their input.
+# What a navigation state needs (PX4 mode_requirements): "rates" a working gyro, "attitude" an
+# attitude estimate, "altitude" a height estimate, "position" a valid local position, "home" a
+# home position, "manual" a fresh manual-control (RC or MANUAL_CONTROL) stream, "offboard" a
+# fresh offboard setpoint stream, "mission" a valid mission.
 MODE_REQUIREMENTS: dict[NavState, tuple[str, ...]] = {
-    NavState.AUTO_LOITER: ("position",),
-    NavState.AUTO_TAKEOFF: ("position", "home"),
-    NavState.AUTO_LAND: (),
-    NavState.AUTO_RTL: ("position", "home"),
-    NavState.AUTO_MISSION: ("position", "home", "mission"),
-    NavState.POSCTL: ("position", "manual"),
-    NavState.ALTCTL: ("manual",),
-    NavState.MANUAL: ("manual",),
-    NavState.STABILIZED: ("manual",),
-    NavState.ACRO: ("manual",),
-    NavState.OFFBOARD: ("position", "offboard"),
+    NavState.AUTO_LOITER: ("attitude", "altitude", "position"),
+    NavState.AUTO_TAKEOFF: ("attitude", "altitude", "position", "home"),
+    NavState.AUTO_LAND: ("attitude", "altitude", "position"),
+    NavState.DESCEND: ("attitude",),
+    NavState.AUTO_RTL: ("attitude", "altitude", "position", "home"),
+    NavState.AUTO_MISSION: ("attitude", "altitude", "position", "home", "mission"),
+    NavState.POSCTL: ("attitude", "altitude", "position", "manual"),
+    NavState.ALTCTL: ("attitude", "altitude", "manual"),
+    NavState.MANUAL: ("attitude", "manual"),
+    NavState.STABILIZED: ("attitude", "manual"),
+    NavState.ACRO: ("rates", "manual"),
+    NavState.OFFBOARD: ("attitude", "altitude", "position", "offboard"),
 }
 
-# Modes that may be active at the moment of arming (PX4 refuses to arm in LAND and RTL).
-ARMABLE_MODES = {NavState.AUTO_LOITER, NavState.AUTO_TAKEOFF, NavState.AUTO_MISSION, NavState.POSCTL,
-                 NavState.ALTCTL, NavState.MANUAL, NavState.STABILIZED, NavState.ACRO, NavState.OFFBOARD}
+# The modes a user (MAVLink DO_SET_MODE, NAV_* commands, RC) may select. AUTO_READY is never
+# flown and DESCEND is entered by failsafes only.
+USER_MODES = frozenset({
+    NavState.MANUAL, NavState.ALTCTL, NavState.POSCTL, NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER,
+    NavState.AUTO_MISSION, NavState.AUTO_RTL, NavState.AUTO_LAND, NavState.ACRO, NavState.OFFBOARD,
+    NavState.STABILIZED,
+})
+
+# The mode transitions a user request may make, one row per current mode. PX4 puts no pairwise
+# restriction between user modes (a switch is refused only for a missing requirement, during a
+# failsafe that forbids takeover, or after flight termination), so every row lists every user
+# mode; the table makes that rule explicit and lets tests walk it.
+MODE_TRANSITIONS: dict[NavState, frozenset[NavState]] = {
+    NavState.MANUAL: USER_MODES,
+    NavState.ALTCTL: USER_MODES,
+    NavState.POSCTL: USER_MODES,
+    NavState.AUTO_READY: USER_MODES,
+    NavState.AUTO_TAKEOFF: USER_MODES,
+    NavState.AUTO_LOITER: USER_MODES,
+    NavState.AUTO_MISSION: USER_MODES,
+    NavState.AUTO_RTL: USER_MODES,
+    NavState.AUTO_LAND: USER_MODES,
+    NavState.DESCEND: USER_MODES,
+    NavState.ACRO: USER_MODES,
+    NavState.OFFBOARD: USER_MODES,
+    NavState.STABILIZED: USER_MODES,
+}
+
+# Modes that may be active at the moment of arming (PX4 mode_req_prevent_arming: LAND, RTL,
+# DESCEND).
+ARMABLE_MODES = USER_MODES - {NavState.AUTO_LAND, NavState.AUTO_RTL}
 
 REQUIREMENT_TEXT = {
+    "rates": "no angular rate (gyro) data",
+    "attitude": "no attitude estimate",
+    "altitude": "no altitude estimate",
     "position": "no valid position estimate",
     "home": "no home position",
     "manual": "no manual control input",
@@ -80,6 +113,9 @@ REQUIREMENT_TEXT = {
 @dataclass
 class Conditions:
     """What the commander knows about the vehicle at a request."""
+    rates: bool = False
+    attitude: bool = False
+    altitude: bool = False
     position: bool = False
     home: bool = False
     manual: bool = False
@@ -102,12 +138,18 @@ class Answer:
 
 
 class Commander:
+    """Arming, the user's intended mode, and the mode actually flown (the failsafe may override)."""
+
     def __init__(self, params: ParamStore, on_event=None):
         self.p = params
+        self._on_event = on_event or (lambda severity, text: None)
         self.arming = StateMachine("arming", ARMING_TABLE, ArmingState.INIT, self._on_arming_change)
+        self.intended = NavState.AUTO_LOITER
         self.nav_state = NavState.AUTO_LOITER
         self.cond = Conditions()
-        self._on_event = on_event or (lambda severity, text: None)
+        self.flags = Flags()
+        self.failsafe = Failsafe(params, self._on_event)
+        self.terminated = False  # flight termination: outputs off until the process restarts
         self._armed_at: int | None = None
         self._landed_since: int | None = None
         self._took_off = False
@@ -126,10 +168,14 @@ class Commander:
     def arming_check(self) -> str:
         """The first reason arming would be refused now, or '' when it is allowed."""
         c = self.cond
+        if self.terminated:
+            return "flight termination active"
         if self.arming.state is ArmingState.INIT:
             return "system not ready (sensors)"
         if not c.imu:
             return "no IMU data"
+        if not c.attitude:
+            return "no attitude estimate"
         if not c.nav_fix:
             return "no navigation fix"
         if not c.position:
@@ -141,24 +187,37 @@ class Commander:
             return "no battery data"
         if b.remaining < self.p["BAT_LOW_THR"]:
             return f"low battery ({b.remaining * 100:.0f}% < {self.p['BAT_LOW_THR'] * 100:.0f}%)"
-        if self.nav_state not in ARMABLE_MODES:
-            return f"mode {self.nav_state.name} is not armable"
+        if self.intended not in ARMABLE_MODES:
+            return f"mode {self.intended.name} is not armable"
+        if self.failsafe.decision.takes_control:
+            return "failsafe active"
         return ""
 
+    def can_run(self, mode: NavState) -> bool:
+        """Whether a mode flown now may keep flying. A mission that became invalid in flight does
+        not end AUTO.MISSION (PX4 loiters in it), so "mission" is only checked on entry."""
+        return all(getattr(self.cond, need) for need in MODE_REQUIREMENTS.get(mode, ("never",)) if need != "mission")
+
     def mode_check(self, target: NavState) -> str:
-        needs = MODE_REQUIREMENTS.get(target)
-        if needs is None:
+        if self.terminated:
+            return "flight termination active"
+        if target not in MODE_TRANSITIONS[self.nav_state]:
             return f"mode {target.name} not supported"
-        for need in needs:
+        for need in MODE_REQUIREMENTS[target]:
             if not getattr(self.cond, need):
                 return f"{target.name}: {REQUIREMENT_TEXT[need]}"
+        if not self.failsafe.takeover_allowed():
+            return "failsafe active, takeover not allowed"
         return ""
 
     # --- requests ----------------------------------------------------------------------------
     def request_arm(self, now: int, force: bool = False) -> Answer:
         if self.armed:
             return Answer(RESULT_ACCEPTED)
-        reason = "" if force and self.arming.state is not ArmingState.INIT else self.arming_check()
+        if force and self.arming.state is not ArmingState.INIT and not self.terminated:
+            reason = ""
+        else:
+            reason = self.arming_check()
         if reason:
             return Answer(RESULT_TEMPORARILY_REJECTED, f"Arming denied: {reason}")
         self.arming.handle(ArmingEvent.ARM)
@@ -172,21 +231,29 @@ class Commander:
             return Answer(RESULT_ACCEPTED)
         if not self.cond.landed and not force:
             return Answer(RESULT_TEMPORARILY_REJECTED, "Disarming denied: not landed")
-        self.arming.handle(ArmingEvent.DISARM)
-        self._after_disarm()
+        self._disarm(ArmingEvent.DISARM)
         return Answer(RESULT_ACCEPTED)
 
     def request_mode(self, target: NavState) -> Answer:
-        if target is self.nav_state:
+        """A user's mode switch: it becomes the intended mode and ends a failsafe that allows it."""
+        if target is self.intended and not self.failsafe.decision.takes_control:
             return Answer(RESULT_ACCEPTED)
         reason = self.mode_check(target)
         if reason:
-            result = RESULT_UNSUPPORTED if target not in MODE_REQUIREMENTS else RESULT_TEMPORARILY_REJECTED
+            result = RESULT_UNSUPPORTED if target not in USER_MODES else RESULT_TEMPORARILY_REJECTED
             return Answer(result, f"Mode change denied: {reason}")
-        self.set_nav_state(target)
+        self.intended = target
+        self.failsafe.user_mode_changed()
+        self._fly(target)
         return Answer(RESULT_ACCEPTED)
 
-    def set_nav_state(self, target: NavState) -> None:
+    def set_intended(self, target: NavState) -> None:
+        """The flight software's own mode switch (takeover complete, mission finished)."""
+        self.intended = target
+        if not self.failsafe.decision.takes_control:
+            self._fly(target)
+
+    def _fly(self, target: NavState) -> None:
         if target is not self.nav_state:
             log.info("nav state %s -> %s", self.nav_state.name, target.name)
             self.nav_state = target
@@ -198,9 +265,19 @@ class Commander:
             self.arming.handle(ArmingEvent.SENSORS_READY)
         elif self.arming.state is ArmingState.STANDBY and not (c.imu and c.nav_fix):
             self.arming.handle(ArmingEvent.SENSORS_LOST)
-        if not self.armed:
+        decision = self.failsafe.update(now, self.flags, self.armed, self.intended, self.can_run)
+        if decision.action is Action.TERMINATE and not self.terminated:
+            self.terminated = True
+            self._on_event(0, "Flight termination active")
+        if decision.action is Action.DISARM and self.armed:
+            self._disarm(ArmingEvent.DISARM)
             return
-        if not c.landed:
+        self._fly(decision.nav_state)
+        if self.armed:
+            self._auto_disarm(now)
+
+    def _auto_disarm(self, now: int) -> None:
+        if not self.cond.landed:
             self._took_off = True
             self._landed_since = None
             return
@@ -213,12 +290,13 @@ class Commander:
             delay = self.p["COM_DISARM_PRFLT"]
             since = self._armed_at if self._armed_at is not None else now
         if delay > 0 and now - since >= delay * 1e6:
-            self.arming.handle(ArmingEvent.AUTO_DISARM)
-            self._after_disarm()
+            self._disarm(ArmingEvent.AUTO_DISARM)
 
-    def _after_disarm(self) -> None:
+    def _disarm(self, event: ArmingEvent) -> None:
+        self.arming.handle(event)
         self._armed_at = None
         self._landed_since = None
         self._took_off = False
-        if self.nav_state in (NavState.AUTO_LAND, NavState.AUTO_RTL, NavState.AUTO_TAKEOFF):
-            self.set_nav_state(NavState.AUTO_LOITER)
+        if self.intended in (NavState.AUTO_LAND, NavState.AUTO_RTL, NavState.AUTO_TAKEOFF):
+            self.intended = NavState.AUTO_LOITER
+        self._fly(self.intended)

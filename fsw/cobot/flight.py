@@ -1,8 +1,10 @@
 """One Cobot's flight software, one pass per simulation step (event-driven by the HIL step).
 
-estimator -> battery -> commander -> navigator (50 Hz) -> position control (50 Hz) -> attitude
-and rate control (every step) -> allocation. Every component reads the latest values of the
-topics it needs; the MAVLink endpoint reads the same topics to build telemetry.
+failure injection (sensors) -> estimator -> battery -> commander and failsafes -> setpoint of the
+mode flown (navigator, offboard or sticks; 50 Hz) -> position control (50 Hz) -> attitude and
+rate control (every step) -> allocation -> failure injection (motors) -> failure detector.
+Every component reads the latest values of the topics it needs; the MAVLink endpoint reads the
+same topics to build telemetry.
 """
 
 from __future__ import annotations
@@ -12,21 +14,35 @@ from typing import Callable
 
 from fsw.core.bus import Topic
 from fsw.core.params import ParamStore
-from fsw.cobot.commander import Commander
+from fsw.cobot.commander import Answer, Commander
 from fsw.cobot.control.allocation import Mixer, thrust_to_output
 from fsw.cobot.control.attitude import AttitudeController
 from fsw.cobot.control.position import PositionController, PositionGains
 from fsw.cobot.control.rate import RateController, RateGains
-from fsw.cobot.estimator import GroundTruthEstimator
+from fsw.cobot.estimator import Estimator
+from fsw.cobot.failsafe import MANUAL_MODES
+from fsw.cobot.failure_detector import FailureDetector
+from fsw.cobot.failure_injection import FailureInjector
 from fsw.cobot.land_detector import LandDetector
+from fsw.cobot.manual_control import ManualFlight, ManualInput, Sticks
+from fsw.cobot.mission_runner import mission_problem
 from fsw.cobot.navigator import Navigator, RtlPhase
+from fsw.cobot.offboard import OffboardInput
 from fsw.cobot.power import BatteryEstimator
-from fsw.cobot.topics import Battery, Home, LandedState, NavState, VehicleState
+from fsw.cobot.topics import (
+    AttitudeSetpoint, Battery, Home, LandedState, NavState, PositionSetpoint, RateSetpoint, VehicleState,
+)
+from fsw.core.geo import GeoOrigin
+from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, RESULT_TEMPORARILY_REJECTED
+from fsw.core.rotation import q_from_euler
 from hil.contract import SensorStep
 
 POSITION_DIVIDER = 5  # position control at a fifth of the HIL rate (50 Hz at 250 Hz)
-NAV_FIX_TIMEOUT_US = 1_000_000
 MOTORS = 4
+LIFTOFF_CLIMB_MPS = 0.1  # a landed vehicle's setpoint must ask for at least this climb to spin up
+CENTRED = Sticks()
+
+Setpoint = PositionSetpoint | AttitudeSetpoint | RateSetpoint
 
 
 def rate_gains(p: ParamStore) -> RateGains:
@@ -56,27 +72,40 @@ def rotors(p: ParamStore) -> list[tuple[float, float, float]]:
 
 
 class FlightSoftware:
-    def __init__(self, params: ParamStore, statustext: Callable[[int, str], None]):
+    def __init__(self, params: ParamStore, statustext: Callable[[int, str], None], seed: int = 0):
         self.p = params
         self.statustext = statustext
         self.state: Topic[VehicleState | None] = Topic("vehicle_state", None)
         self.battery: Topic[Battery | None] = Topic("battery_status", None)
         self.home: Topic[Home | None] = Topic("home_position", None)
         self.landed_state: Topic[LandedState] = Topic("landed_state", LandedState.ON_GROUND)
-        self.estimator = GroundTruthEstimator()
+        self.estimator = Estimator(params)
+        self.injector = FailureInjector(params, seed)
         self.power = BatteryEstimator(params)
         self.commander = Commander(params, statustext)
         self.navigator = Navigator(params)
+        self.manual = ManualInput(params)
+        self.manual_flight = ManualFlight(params)
+        self.offboard = OffboardInput(params)
         self.land_detector = LandDetector(params)
+        self.failure_detector = FailureDetector(params)
         self._build_controllers()
         params.on_change(lambda name, value: self._retune())
-        self.last_fix_usec: int | None = None
+        self.last_gcs_heartbeat: int | None = None
+        self.mission_problem = "no mission"  # why the stored mission cannot be flown ('' when it can)
+        self._mission_home: Home | None = None  # the home the feasibility was checked against
+        self._mission_dirty = True
         self.last_time: int | None = None
         self.steps = 0
+        self.setpoint: Setpoint | None = None  # what the flown mode asks for (telemetry and logs)
         self.thrust = 0.0
         self.vel_sp_z = 0.0
         self.q_sp = (1.0, 0.0, 0.0, 0.0)
+        self.rate_sp: tuple[float, float, float] | None = None  # set when the mode commands body rates
+        self.yaw_rate_ff = 0.0
         self.controls = [0.0] * MOTORS
+        self._yaw_hold: float | None = None
+        self._flown: NavState | None = None
         self._was_armed = False
 
     def _build_controllers(self) -> None:
@@ -100,68 +129,191 @@ class FlightSoftware:
     def set_home(self, state: VehicleState) -> None:
         self.home.publish(Home(state.pos, state.lat, state.lon, state.alt, state.yaw))
 
+    def load_mission(self, items, current: int, items_changed: bool) -> None:
+        """The stored mission changed (upload, clear, set current)."""
+        runner = self.navigator.mission
+        if items_changed:
+            runner.load(items, current)
+            self._mission_dirty = True
+        else:
+            runner.set_current(current)
+        if self.commander.nav_state is NavState.AUTO_MISSION and self.state.latest is not None:
+            self.navigator.enter(NavState.AUTO_MISSION, self.state.latest, self.home.latest)
+
+    def gcs_heartbeat(self) -> None:
+        """A ground station's HEARTBEAT arrived (the data-link-loss failsafe watches these)."""
+        self.last_gcs_heartbeat = self.now
+
+    # --- commands that need the vehicle's state ----------------------------------------------
+    def reposition(self, lat: float, lon: float, alt: float, yaw: float, change_mode: bool) -> Answer:
+        """DO_REPOSITION (MAVSDK goto_location): loiter at a global point (NaN: keep that axis)."""
+        state, home, cmd = self.state.latest, self.home.latest, self.commander
+        if state is None or home is None or not state.valid:
+            return Answer(RESULT_TEMPORARILY_REJECTED, "Reposition denied: no position estimate")
+        if not cmd.armed or self.land_detector.landed:
+            return Answer(RESULT_TEMPORARILY_REJECTED, "Reposition denied: not flying")
+        if not all(math.isnan(v) or math.isfinite(v) for v in (lat, lon, alt, yaw)):
+            return Answer(RESULT_DENIED, "Reposition denied: infinite coordinate")
+        if not (math.isnan(lat) or -90 <= lat <= 90) or not (math.isnan(lon) or -180 <= lon <= 180):
+            return Answer(RESULT_DENIED, "Reposition denied: latitude or longitude out of range")
+        if cmd.nav_state is not NavState.AUTO_LOITER:
+            if not change_mode:
+                return Answer(RESULT_TEMPORARILY_REJECTED, "Reposition denied: not in HOLD")
+            answer = cmd.request_mode(NavState.AUTO_LOITER)
+            if not answer.ok:
+                return answer
+            self._follow_mode(state)
+        origin = GeoOrigin(home.lat, home.lon, home.alt)
+        north, east, up = origin.to_local(state.lat if math.isnan(lat) else lat, state.lon if math.isnan(lon) else lon,
+                                          state.alt if math.isnan(alt) else alt)
+        xy = (home.pos[0] + north, home.pos[1] + east)
+        self.navigator.reposition(state, xy, home.pos[2] - up, yaw)
+        return Answer(RESULT_ACCEPTED)
+
+    # --- the step ----------------------------------------------------------------------------
     def step(self, s: SensorStep) -> tuple[list[float], bool]:
         now = s.time_usec
         dt = (now - self.last_time) * 1e-6 if self.last_time is not None and now > self.last_time else 0.004
         self.last_time = now
         self.steps += 1
-        state = self.estimator.update(s)
+        sensed = self.injector.apply_sensors(s)
+        state = self.estimator.update(sensed)
         self.state.publish(state)
-        if s.battery is not None:
-            self.battery.publish(self.power.update(now, s.battery))
-        if s.fix is not None:
-            self.last_fix_usec = now
+        if sensed.battery is not None:
+            self.battery.publish(self.power.update(now, sensed.battery))
         if self.home.latest is None and state.valid:
             self.set_home(state)
 
         cmd = self.commander
-        c = cmd.cond
-        c.imu = True
-        c.nav_fix = self.last_fix_usec is not None and now - self.last_fix_usec < NAV_FIX_TIMEOUT_US
-        c.position = state.valid
-        c.home = self.home.latest is not None
-        c.battery = self.battery.latest
-        c.landed = self.land_detector.landed
+        self._update_conditions(now, state)
         cmd.update(now)
-        armed = cmd.armed
-        if armed and not self._was_armed:
+        armed = cmd.armed and not cmd.terminated
+        if cmd.armed and not self._was_armed:
             self.set_home(state)  # PX4 sets home where it arms
+            self.failure_detector.reset()
         if not armed and self._was_armed:
             self._reset_control()
-        self._was_armed = armed
+        self._was_armed = cmd.armed
+        if self._flown is not cmd.nav_state:
+            self._follow_mode(state)
 
-        if self.navigator.mode is not cmd.nav_state:
-            self.navigator.enter(cmd.nav_state, state, self.home.latest)
         landed = self.land_detector.landed
-        flying = armed and (not landed or cmd.nav_state is NavState.AUTO_TAKEOFF)
-        if not flying:
+        if armed and (self.steps % POSITION_DIVIDER == 0 or self.thrust == 0.0):
+            self._setpoint_step(state, now, dt * POSITION_DIVIDER if self.thrust else dt)
+        if not armed or (landed and not self._wants_liftoff(state)):
             self._reset_control()
             self.controls = [0.0] * MOTORS
-            self.land_detector.update(state, armed, 0.0, 0.0)
-            self._publish_landed(armed)
-            return self.controls, armed
+            self.land_detector.update(state, cmd.armed, 0.0, 0.0)
+            self._publish_landed()
+            return self.injector.apply_outputs(self.controls), cmd.armed
 
-        if self.steps % POSITION_DIVIDER == 0 or self.thrust == 0.0:
-            self._position_step(state, dt * POSITION_DIVIDER)
-        rate_sp = self.attitude.update(state.q, self.q_sp)
+        rate_sp = self.rate_sp if self.rate_sp is not None else self.attitude.update(state.q, self.q_sp, self.yaw_rate_ff)
         torque = self.rate.update(state.rates, rate_sp, dt, integrate=not landed)
         thrusts = self.mixer.mix(self.thrust, *torque)
         self.controls = [thrust_to_output(t) for t in thrusts]
+        delivered = self.injector.apply_outputs(self.controls)
+        self.failure_detector.update(now, state.q, self.controls, delivered)
         self.land_detector.update(state, armed, self.thrust, self.vel_sp_z)
-        self._publish_landed(armed)
-        return self.controls, armed
+        self._publish_landed()
+        return delivered, cmd.armed
 
-    def _position_step(self, state: VehicleState, dt: float) -> None:
-        nav = self.navigator
-        sp = nav.update(state, self.home.latest, self.land_detector.landed, dt)
+    def _update_conditions(self, now: int, state: VehicleState) -> None:
+        cmd = self.commander
+        c, f = cmd.cond, cmd.flags
+        health = self.estimator.health
+        c.imu = health.gyro and health.accel
+        c.rates = health.gyro
+        c.attitude = health.attitude
+        c.altitude = health.altitude
+        c.nav_fix = health.fix
+        c.position = state.valid and health.position
+        c.home = self.home.latest is not None
+        c.battery = self.battery.latest
+        c.landed = self.land_detector.landed
+        c.manual = self.manual.fresh(now)
+        c.offboard = self.offboard.fresh(now)
+        if self._mission_dirty or self._mission_home is not self.home.latest:
+            self._mission_home, self._mission_dirty = self.home.latest, False
+            self.mission_problem = mission_problem(self.navigator.mission.items, self.home.latest, self.p["MIS_DIST_1WP"])
+        c.mission = not self.mission_problem
+        p = self.p
+        f.gcs_connection_lost = self.last_gcs_heartbeat is not None and now - self.last_gcs_heartbeat > p["COM_DL_LOSS_T"] * 1e6
+        f.manual_control_lost = not c.manual
+        f.offboard_signal_lost = not c.offboard
+        f.battery_warning = c.battery.warning if c.battery is not None and c.battery.remaining >= 0 else 0
+        f.geofence_breached = self._outside_geofence(state)
+        f.fd_critical_failure = self.failure_detector.attitude_failed
+        f.fd_motor_failure = self.failure_detector.motor_failed
+
+    def _outside_geofence(self, state: VehicleState) -> bool:
+        """PX4's geofence cylinder around home: GF_MAX_HOR_DIST and GF_MAX_VER_DIST (0: off)."""
+        home, p = self.home.latest, self.p
+        if home is None or not state.valid:
+            return False
+        hor, ver = p["GF_MAX_HOR_DIST"], p["GF_MAX_VER_DIST"]
+        return (hor > 0 and math.dist(state.pos[:2], home.pos[:2]) > hor) or (ver > 0 and home.pos[2] - state.pos[2] > ver)
+
+    def _follow_mode(self, state: VehicleState) -> None:
+        """The commander switched the flown mode: the part that flies it starts from here."""
+        mode = self.commander.nav_state
+        self._flown = mode
+        self._yaw_hold = state.yaw
+        if mode in MANUAL_MODES:
+            self.manual_flight.enter(mode, state)
+        elif mode is not NavState.OFFBOARD:
+            self.navigator.enter(mode, state, self.home.latest)
+
+    def _setpoint_step(self, state: VehicleState, now: int, dt: float) -> None:
+        mode = self.commander.nav_state
+        if mode in MANUAL_MODES:
+            sp = self.manual_flight.update(mode, self.manual.sticks or CENTRED, state, dt)
+        elif mode is NavState.OFFBOARD and self.offboard.setpoint is not None:
+            sp = self.offboard.setpoint
+        else:
+            sp = self._navigate(state, now, dt)
+        self.setpoint = sp
+        self.rate_sp = None
+        self.yaw_rate_ff = 0.0
+        if isinstance(sp, RateSetpoint):
+            self.rate_sp, self.thrust, self.vel_sp_z = sp.rates, sp.thrust, 0.0
+        elif isinstance(sp, AttitudeSetpoint):
+            self.q_sp, self.thrust, self.yaw_rate_ff, self.vel_sp_z = sp.q, sp.thrust, sp.yaw_rate, 0.0
+        else:
+            self._position_step(state, sp, dt)
+
+    def _navigate(self, state: VehicleState, now: int, dt: float) -> PositionSetpoint:
+        nav, cmd = self.navigator, self.commander
+        sp = nav.update(state, self.home.latest, self.land_detector.landed, dt, now)
         if nav.mode is NavState.AUTO_TAKEOFF and nav.finished:
-            self.commander.set_nav_state(NavState.AUTO_LOITER)
+            cmd.set_intended(NavState.AUTO_LOITER)
             nav.hold_at(nav.goal_xy, nav.goal_z)
+            self._flown = cmd.nav_state
             self.statustext(6, "Takeoff complete, holding")
-        out = self.position.update(state.pos, state.vel, sp.pos, sp.vel, sp.yaw, dt)
+        return sp
+
+    def _position_step(self, state: VehicleState, sp: PositionSetpoint, dt: float) -> None:
+        yaw = sp.yaw
+        if math.isnan(yaw):
+            hold = self._yaw_hold if self._yaw_hold is not None else state.yaw
+            if math.isfinite(sp.yaw_rate):
+                hold += sp.yaw_rate * dt
+                self.yaw_rate_ff = sp.yaw_rate
+            yaw = hold
+        self._yaw_hold = yaw
+        out = self.position.update(state.pos, state.vel, sp.pos, sp.vel, yaw, dt, sp.acc)
         self.q_sp = out.q_sp
         self.thrust = out.thrust
         self.vel_sp_z = out.vel_sp[2]
+
+    def _wants_liftoff(self, state: VehicleState) -> bool:
+        """A landed vehicle spins up only when its setpoint asks to climb (PX4 takeoff handling)."""
+        sp = self.setpoint
+        if sp is None:
+            return False
+        if isinstance(sp, PositionSetpoint):
+            return (sp.pos[2] < state.pos[2] - LIFTOFF_CLIMB_MPS or sp.vel[2] < -LIFTOFF_CLIMB_MPS
+                    or sp.acc[2] < -LIFTOFF_CLIMB_MPS)
+        return sp.thrust > 0.5 * self.p["MPC_THR_HOVER"]
 
     def _reset_control(self) -> None:
         self.position.reset()
@@ -169,13 +321,14 @@ class FlightSoftware:
         self.thrust = 0.0
         self.vel_sp_z = 0.0
 
-    def _publish_landed(self, armed: bool) -> None:
+    def _publish_landed(self) -> None:
         nav_state = self.commander.nav_state
         if self.land_detector.landed:
             value = LandedState.ON_GROUND
         elif nav_state is NavState.AUTO_TAKEOFF:
             value = LandedState.TAKEOFF
-        elif nav_state is NavState.AUTO_LAND or (nav_state is NavState.AUTO_RTL and self.navigator.rtl_phase is RtlPhase.LAND):
+        elif nav_state in (NavState.AUTO_LAND, NavState.DESCEND) or (
+                nav_state is NavState.AUTO_RTL and self.navigator.rtl_phase is RtlPhase.LAND):
             value = LandedState.LANDING
         else:
             value = LandedState.IN_AIR

@@ -4,7 +4,9 @@ AUTO.TAKEOFF climbs to MIS_TAKEOFF_ALT above home (or the commanded altitude) an
 over to AUTO.LOITER at the takeoff point; AUTO.LOITER holds where it was entered (braking to a
 stop first); AUTO.LAND holds the horizontal position and descends at MPC_LAND_SPEED near the
 ground; AUTO.RTL climbs to RTL_RETURN_ALT, returns above home at MPC_XY_CRUISE, descends to
-RTL_DESCEND_ALT and lands. Setpoints move along ramps limited by the MPC_ACC_* accelerations.
+RTL_DESCEND_ALT and lands; AUTO.MISSION flies the MissionRunner's items (taking off first
+when it starts on the ground, as PX4 does); DESCEND lands without a position estimate.
+Setpoints move along ramps limited by the MPC_ACC_* accelerations.
 """
 
 from __future__ import annotations
@@ -13,11 +15,15 @@ import math
 from enum import Enum
 
 from fsw.core.params import ParamStore
+from fsw.core.mavlink import mav
 from fsw.cobot.control.trajectory import Ramp
+from fsw.cobot.mission_runner import MissionRunner, Target
 from fsw.cobot.topics import Home, NavState, PositionSetpoint, VehicleState
 
 NAN = float("nan")
 TAKEOFF_DONE_M = 0.3
+ALT_ACCEPTANCE_M = 0.8  # PX4 NAV_MC_ALT_RAD
+HEADING_MIN_DIST_M = 2.0  # closer than this the heading toward a waypoint is not updated
 
 
 class RtlPhase(Enum):
@@ -39,6 +45,12 @@ class Navigator:
         self.takeoff_alt: float | None = None  # AMSL from NAV_TAKEOFF param7, else MIS_TAKEOFF_ALT
         self.rtl_phase = RtlPhase.CLIMB
         self.finished = False  # the current mode's manoeuvre is complete (takeoff reached)
+        self.mission = MissionRunner()
+        self.cruise_override: float | None = None  # DO_CHANGE_SPEED / DO_REPOSITION ground speed, m/s
+        self._item_seq: int | None = None  # the mission item being flown
+        self._reached_at: int | None = None  # when the item's position was reached (for its hold)
+        self._mission_takeoff = False  # climbing before the first item (mission started landed)
+        self._mission_landing = False  # the active item lands (NAV_LAND, or RTL's final phase)
 
     def enter(self, mode: NavState, state: VehicleState, home: Home | None) -> None:
         self.mode = mode
@@ -57,9 +69,34 @@ class Navigator:
             alt = self.takeoff_alt if self.takeoff_alt is not None else home.alt + self.p["MIS_TAKEOFF_ALT"]
             self.goal_z = home.pos[2] - (alt - home.alt)
         elif mode is NavState.AUTO_RTL:
-            self.rtl_phase = RtlPhase.CLIMB
-            if home is not None:
-                self.goal_z = min(z, home.pos[2] - self.p["RTL_RETURN_ALT"])
+            self._start_rtl(z, home)
+        elif mode is NavState.AUTO_MISSION:
+            self._item_seq = None
+            self._reached_at = None
+            self._mission_landing = False
+            first = self.mission.active(home) if home is not None else None
+            on_ground = home is not None and z > home.pos[2] - TAKEOFF_DONE_M
+            self._mission_takeoff = on_ground and first is not None and first.command != mav.MAV_CMD_NAV_TAKEOFF
+            if self._mission_takeoff:
+                self.goal_z = home.pos[2] - self.p["MIS_TAKEOFF_ALT"]
+
+    def _start_rtl(self, z: float, home: Home | None) -> None:
+        self.rtl_phase = RtlPhase.CLIMB
+        if home is not None:
+            self.goal_z = min(z, home.pos[2] - self.p["RTL_RETURN_ALT"])
+
+    def reposition(self, state: VehicleState, xy: tuple[float, float], z: float, yaw: float) -> None:
+        """DO_REPOSITION: loiter at a new point, reached along the ramps (PX4 goto)."""
+        if self.mode is not NavState.AUTO_LOITER:
+            self.enter(NavState.AUTO_LOITER, state, None)
+        self.goal_xy = xy
+        self.goal_z = z
+        if math.isfinite(yaw):
+            self.yaw = yaw
+
+    def cruise(self) -> float:
+        """Horizontal speed of auto modes: a mission's DO_CHANGE_SPEED, else a commanded one, else MPC_XY_CRUISE."""
+        return self.mission.speed or self.cruise_override or self.p["MPC_XY_CRUISE"]
 
     def hold_at(self, xy: tuple[float, float], z: float) -> None:
         """Loiter exactly at a point (the takeoff point after a takeoff)."""
@@ -68,10 +105,14 @@ class Navigator:
         self.goal_xy = xy
         self.goal_z = z
 
-    def update(self, state: VehicleState, home: Home | None, landed: bool, dt: float) -> PositionSetpoint:
+    def update(self, state: VehicleState, home: Home | None, landed: bool, dt: float, now: int = 0) -> PositionSetpoint:
         p = self.p
         mode = self.mode
-        v_xy = p["MPC_XY_CRUISE"]
+        if mode is NavState.AUTO_MISSION and home is not None:
+            return self._mission(state, home, landed, dt, now)
+        if mode is NavState.DESCEND:
+            return PositionSetpoint((NAN, NAN, NAN), (NAN, NAN, p["MPC_LAND_SPEED"]), NAN, (0.0, 0.0, NAN))
+        v_xy = self.cruise()
         v_up, v_down = p["MPC_Z_VEL_MAX_UP"], p["MPC_Z_VEL_MAX_DN"]
         if mode is NavState.AUTO_TAKEOFF:
             v_up = p["MPC_TKO_SPEED"]
@@ -115,6 +156,71 @@ class Navigator:
         if self.rtl_phase is RtlPhase.LAND:
             return self._land(state, home, dt)
         return None
+
+
+    # --- mission ----------------------------------------------------------------------------
+    def _mission(self, state: VehicleState, home: Home, landed: bool, dt: float, now: int) -> PositionSetpoint:
+        p = self.p
+        cruise = self.cruise()
+        if self._mission_takeoff:
+            if abs(state.pos[2] - self.goal_z) < TAKEOFF_DONE_M:
+                self._mission_takeoff = False
+            return self._ramped(cruise, p["MPC_TKO_SPEED"], p["MPC_Z_VEL_MAX_DN"], dt)
+        target = self.mission.active(home)
+        if target is None:  # finished: hold where the last item left the vehicle
+            self.finished = True
+            return self._ramped(cruise, p["MPC_Z_VEL_MAX_UP"], p["MPC_Z_VEL_MAX_DN"], dt)
+        if target.seq != self._item_seq:
+            self._start_item(target, state, home)
+        if target.command == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            sp = self._rtl(state, home, dt)
+            if landed and self.rtl_phase is RtlPhase.LAND:
+                self.mission.complete()
+            return sp if sp is not None else self._ramped(cruise, p["MPC_Z_VEL_MAX_UP"], p["MPC_Z_VEL_MAX_DN"], dt)
+        if self._mission_landing:
+            if landed:
+                self.mission.complete()
+            return self._land(state, home, dt)
+        self._steer(state, target)
+        if self._item_reached(state, target):
+            if self._reached_at is None:
+                self._reached_at = now
+            if target.command == mav.MAV_CMD_NAV_LAND:
+                self._mission_landing = True
+            elif now - self._reached_at >= target.hold_s * 1e6:
+                self.mission.complete()
+        v_up = p["MPC_TKO_SPEED"] if target.command == mav.MAV_CMD_NAV_TAKEOFF else p["MPC_Z_VEL_MAX_UP"]
+        return self._ramped(cruise, v_up, p["MPC_Z_VEL_MAX_DN"], dt)
+
+    def _start_item(self, target: Target, state: VehicleState, home: Home) -> None:
+        self._item_seq = target.seq
+        self._reached_at = None
+        self._mission_landing = False
+        x, y, z = target.pos
+        if not math.isnan(x):
+            self.goal_xy = (x, y)
+        if not math.isnan(z):
+            self.goal_z = z
+        if target.command == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            self._start_rtl(state.pos[2], home)
+        if math.isfinite(target.yaw):
+            self.yaw = target.yaw
+
+    def _steer(self, state: VehicleState, target: Target) -> None:
+        """PX4 MPC_YAW_MODE 0: without a yaw in the item, head toward the waypoint."""
+        dn, de = self.goal_xy[0] - state.pos[0], self.goal_xy[1] - state.pos[1]
+        if math.isnan(target.yaw) and math.hypot(dn, de) > HEADING_MIN_DIST_M:
+            self.yaw = math.atan2(de, dn)
+
+    def _item_reached(self, state: VehicleState, target: Target) -> bool:
+        radius = target.acceptance_m or self.p["NAV_ACC_RAD"]
+        near_xy = math.dist(state.pos[:2], self.goal_xy) < radius
+        near_z = abs(state.pos[2] - self.goal_z) < (TAKEOFF_DONE_M if target.command == mav.MAV_CMD_NAV_TAKEOFF else ALT_ACCEPTANCE_M)
+        if target.command == mav.MAV_CMD_NAV_TAKEOFF:
+            return near_z
+        if target.command == mav.MAV_CMD_NAV_LAND:
+            return near_xy
+        return near_xy and near_z
 
 
 def _stopping_point(pos: tuple[float, ...], vel: tuple[float, ...], acc: float) -> tuple[float, ...]:

@@ -3,19 +3,25 @@
 Zenoh callbacks only store bytes: the latest HIL step goes into a one-slot mailbox (a Cobot
 that falls behind skips to the newest step instead of queueing), radio frames are parsed and
 dispatched in the loop. Any exception while handling one frame is counted and logged; it never
-stops the process.
+stops the process. Every frame sent and received, and the simulator's ground truth at 10 Hz,
+go into the Cobot's telemetry log (logs/cobot-K.tlog). An injected MAVLINK_SIGNAL failure
+silences the radio both ways; only the injection command that ends it still gets through.
 """
 
 from __future__ import annotations
 
 import asyncio
 import logging
+import time
+from pathlib import Path
 
 from fsw.core.keys import HOMEBASE_NODE, Keys, cobot_node
 from fsw.core.mavlink import DatagramParser, mav
 from fsw.core.node_status import encode_status
 from fsw.core.params import ParamStore
+from fsw.core.tlog import TlogWriter
 from fsw.core.transport import Transport
+from fsw.cobot.commands import command_of
 from fsw.cobot.flight import FlightSoftware
 from fsw.cobot.mavlink_endpoint import MavlinkEndpoint
 from hil.contract import decode_step, encode_actuators
@@ -23,41 +29,71 @@ from hil.contract import decode_step, encode_actuators
 log = logging.getLogger("cobot")
 
 STATUS_PERIOD_US = 1_000_000
+TRUTH_LOG_PERIOD_US = 100_000
+COMMANDS = (mav.MAVLINK_MSG_ID_COMMAND_LONG, mav.MAVLINK_MSG_ID_COMMAND_INT)
+
+
+def ends_signal_failure(msg) -> bool:
+    """The one message a Cobot with its MAVLink signal failed still takes: the injection clearing it."""
+    if msg.get_msgId() not in COMMANDS or msg.command != mav.MAV_CMD_INJECT_FAILURE:
+        return False
+    c = command_of(msg)
+    return c.params[0] == mav.FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL and c.params[1] == mav.FAILURE_TYPE_OK
 
 
 class CobotNode:
-    def __init__(self, sysid: int, params: ParamStore, transport: Transport, keys: Keys):
+    def __init__(self, sysid: int, params: ParamStore, transport: Transport, keys: Keys, run_dir: Path | None = None):
         self.sysid = sysid
         self.node = cobot_node(sysid)
         self.transport = transport
         self.keys = keys
-        self.fsw = FlightSoftware(params, lambda severity, text: self.endpoint.statustext(severity, text))
+        self.fsw = FlightSoftware(params, lambda severity, text: self.endpoint.statustext(severity, text), seed=sysid)
         self._outbox: list[bytes] = []
-        self.endpoint = MavlinkEndpoint(sysid, self.fsw, params, self._outbox.append)
+        mission_path = run_dir / "state" / f"{self.node}.mission.json" if run_dir is not None else None
+        self.endpoint = MavlinkEndpoint(sysid, self.fsw, params, self._outbox.append, mission_path)
+        self.tlog = TlogWriter(run_dir / "logs" / f"{self.node}.tlog", time.time_ns() // 1000) if run_dir else None
         self.hil_parser = DatagramParser()
         self.radio_parser = DatagramParser()
         self.errors = 0
+        self.silenced = 0  # frames dropped while the MAVLink signal is failed
         self._latest: bytes | None = None
         self._wake = asyncio.Event()
         self._next_status = 0
+        self._next_truth_log = 0
 
     def _on_sensor(self, key: str, payload: bytes) -> None:
         self._latest = payload
         self._wake.set()
 
     def _on_radio(self, key: str, payload: bytes) -> None:
+        silent = self.fsw.injector.mavlink_signal_off
         for msg in self.radio_parser.parse(payload):
+            if silent and not ends_signal_failure(msg):
+                self.silenced += 1
+                continue
+            self._log(msg.get_msgbuf())
             try:
                 self.endpoint.handle(msg)
             except Exception:  # one bad frame must not stop the flight software
                 self.errors += 1
                 log.exception("error handling %s", msg.get_type())
-        self._flush()
+        self._flush(silent)
 
-    def _flush(self) -> None:
-        if self._outbox:
+    def _flush(self, silent: bool) -> None:
+        """Send the outbox; a Cobot whose signal was already failed sends nothing."""
+        if not self._outbox:
+            return
+        if silent and self.fsw.injector.mavlink_signal_off:
+            self.silenced += len(self._outbox)
+        else:
+            for frame in self._outbox:
+                self._log(frame)
             self.radio.put(b"".join(self._outbox))
-            self._outbox.clear()
+        self._outbox.clear()
+
+    def _log(self, frame: bytes) -> None:
+        if self.tlog is not None:
+            self.tlog.write(self.fsw.now, frame)
 
     async def run(self, stop: asyncio.Event) -> int:
         t = self.transport
@@ -78,20 +114,31 @@ class CobotNode:
                 payload, self._latest = self._latest, None
                 if payload is None:
                     continue
-                step = decode_step(self.hil_parser.parse(payload))
+                msgs = self.hil_parser.parse(payload)
+                step = decode_step(msgs)
                 if step is None:
                     self.hil_parser.dropped += 1
                     continue
                 controls, armed = self.fsw.step(step)
                 actuator.put(encode_actuators(self.endpoint.codec, step.time_usec, controls, armed))
-                self.endpoint.run_streams(step.time_usec)
-                self._flush()
+                self.endpoint.after_step(step.time_usec)
+                self._flush(self.fsw.injector.mavlink_signal_off)
+                if step.time_usec >= self._next_truth_log:
+                    self._next_truth_log = step.time_usec + TRUTH_LOG_PERIOD_US
+                    self._log_truth(msgs)
                 if step.time_usec >= self._next_status:
                     self._next_status = step.time_usec + STATUS_PERIOD_US
                     status.put(self._status_frame(step.time_usec))
         finally:
             stopper.cancel()
+            if self.tlog is not None:
+                self.tlog.close()
         return 0
+
+    def _log_truth(self, msgs) -> None:
+        for msg in msgs:
+            if msg.get_msgId() == mav.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
+                self._log(msg.get_msgbuf())
 
     async def _wake_on(self, stop: asyncio.Event) -> None:
         await stop.wait()

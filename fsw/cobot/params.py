@@ -83,6 +83,65 @@ NAVIGATOR = [
     fparam("NAV_ACC_RAD", 1.0, 0.05, 200.0, "m", "Acceptance radius"),
     fparam("RTL_RETURN_ALT", 10.0, 0.0, 150.0, "m", "Return altitude above home (Cobot default)"),
     fparam("RTL_DESCEND_ALT", 5.0, 0.0, 100.0, "m", "Height above home at which RTL starts the descent"),
+    fparam("MIS_DIST_1WP", 500.0, -1.0, 10000.0, "m", "Max distance from home to the first waypoint (<= 0: no check)"),
+    fparam("MIS_DIST_WPS", 1000.0, -1.0, 10000.0, "m", "Max distance between two waypoints (<= 0: no check)"),
+]
+
+MANUAL = [
+    # Manual control (PX4 manual_control, flight tasks, mc_att_control, mc_rate_control)
+    fparam("COM_RC_LOSS_T", 0.5, 0.0, 35.0, "s", "Manual control is lost this long after the last stick input"),
+    # Titan: PX4's 10 m/s is three times the Cobot's MPC_XY_VEL_MAX, and g tan(35 deg) is 0.95 m/s^2.
+    fparam("MPC_VEL_MANUAL", 3.0, 0.5, 20.0, "m/s", "Position mode: horizontal speed at full stick (Cobot default)"),
+    fparam("MPC_HOLD_DZ", 0.1, 0.0, 1.0, "", "Stick deadzone of the piloted modes (and position hold)"),
+    fparam("MPC_XY_MAN_EXPO", 0.6, 0.0, 1.0, "", "Position mode: horizontal stick expo (0 linear, 1 cubic)"),
+    fparam("MPC_Z_MAN_EXPO", 0.6, 0.0, 1.0, "", "Altitude and position modes: throttle stick expo"),
+    fparam("MPC_YAW_EXPO", 0.6, 0.0, 1.0, "", "Yaw stick expo"),
+    fparam("MPC_HOLD_MAX_XY", 0.8, 0.0, 3.0, "m/s", "Hold the position once slower than this (0: at once)"),
+    fparam("MPC_HOLD_MAX_Z", 0.6, 0.0, 3.0, "m/s", "Hold the altitude once slower than this (0: at once)"),
+    fparam("MPC_MAN_TILT_MAX", 35.0, 1.0, 70.0, "deg", "Stabilized and altitude modes: tilt at full stick"),
+    # PX4's 150 deg/s assumes its MC_YAWRATE_MAX of 200; the Cobot's attitude loop stops at 100.
+    fparam("MPC_MAN_Y_MAX", 100.0, 0.0, 400.0, "deg/s", "Yaw rate at full stick (Cobot default: MC_YAWRATE_MAX)"),
+    # Titan: PX4's 0.08 is 12 times the Cobot's hover thrust; 0.001 keeps about PX4's 16 % of hover.
+    fparam("MPC_MANTHR_MIN", 0.001, 0.0, 1.0, "", "Stabilized and acro: thrust at the lowest throttle (Cobot default)"),
+    iparam("MPC_THR_CURVE", 0, 0, 2, "", "Throttle curve: 0 or 2 mid-stick is MPC_THR_HOVER, 1 linear"),
+    fparam("MC_ACRO_R_MAX", 100.0, 0.0, 1800.0, "deg/s", "Acro: roll rate at full stick"),
+    fparam("MC_ACRO_P_MAX", 100.0, 0.0, 1800.0, "deg/s", "Acro: pitch rate at full stick"),
+    fparam("MC_ACRO_Y_MAX", 100.0, 0.0, 1800.0, "deg/s", "Acro: yaw rate at full stick"),
+    fparam("MC_ACRO_EXPO", 0.0, 0.0, 1.0, "", "Acro: roll and pitch expo"),
+    fparam("MC_ACRO_EXPO_Y", 0.0, 0.0, 1.0, "", "Acro: yaw expo"),
+    fparam("MC_ACRO_SUPEXPO", 0.0, 0.0, 0.95, "", "Acro: roll and pitch super expo"),
+    fparam("MC_ACRO_SUPEXPOY", 0.0, 0.0, 0.95, "", "Acro: yaw super expo"),
+]
+
+FAILSAFE = [
+    # Data link (PX4 commander): loss of the ground station's HEARTBEAT
+    fparam("COM_DL_LOSS_T", 10.0, 5.0, 300.0, "s", "Data-link loss time-out"),
+    iparam("NAV_DLL_ACT", 0, 0, 6, "", "Data-link loss action: 0 off, 1 hold, 2 return, 3 land, 5 terminate, 6 disarm"),
+    iparam("COM_DLL_EXCEPT", 0, 0, 31, "", "Data-link loss exceptions: 1 mission, 2 hold/auto modes, 4 offboard"),
+    # Manual control (RC or MANUAL_CONTROL)
+    iparam("NAV_RCL_ACT", 2, 0, 6, "", "Manual-control loss action (as NAV_DLL_ACT)"),
+    iparam("COM_RCL_EXCEPT", 0, 0, 31, "", "Manual-control loss exceptions (as COM_DLL_EXCEPT)"),
+    # Offboard
+    fparam("COM_OF_LOSS_T", 1.0, 0.0, 60.0, "s", "Offboard setpoint loss time-out"),
+    iparam("COM_OBL_RC_ACT", 0, 0, 7, "", "Offboard loss action: 0 position, 1 altitude, 2 stabilized, 3 return, 4 land, "
+           "5 hold, 6 terminate, 7 disarm"),
+    # Battery
+    iparam("COM_LOW_BAT_ACT", 0, 0, 3, "", "Battery failsafe: 0 warn, 1 return (critical), 2 land (critical), "
+           "3 return at critical, land at emergency"),
+    # Geofence (the cylinder around home)
+    fparam("GF_MAX_HOR_DIST", 0.0, 0.0, 10000.0, "m", "Max horizontal distance from home (0: off)"),
+    fparam("GF_MAX_VER_DIST", 0.0, 0.0, 10000.0, "m", "Max height above home (0: off)"),
+    iparam("GF_ACTION", 1, 0, 5, "", "Geofence action: 0 none, 1 warn, 2 hold, 3 return, 4 terminate, 5 land"),
+    # Failure detector and actuator failures
+    iparam("FD_FAIL_R", 60, 0, 180, "deg", "Roll angle beyond which the attitude has failed (0: off)"),
+    iparam("FD_FAIL_P", 60, 0, 180, "deg", "Pitch angle beyond which the attitude has failed (0: off)"),
+    fparam("FD_FAIL_R_TTRI", 0.3, 0.02, 5.0, "s", "Time the roll limit must be exceeded"),
+    fparam("FD_FAIL_P_TTRI", 0.3, 0.02, 5.0, "s", "Time the pitch limit must be exceeded"),
+    iparam("FD_ACT_EN", 1, 0, 1, "", "Detect motor failures from the ESC telemetry"),
+    iparam("FD_ACT_MOT_TOUT", 100, 10, 10000, "ms", "Time an ESC must under-deliver before a motor failure"),
+    iparam("COM_ACT_FAIL_ACT", 0, 0, 4, "", "Motor failure action: 0 warn, 1 hold, 2 land, 3 return, 4 terminate"),
+    iparam("CBRK_FLIGHTTERM", 121212, 0, 121212, "", "Circuit breaker of flight termination (121212: disabled)"),
+    fparam("COM_SPOOLUP_TIME", 1.0, 0.0, 5.0, "s", "After arming, failures disarm instead of terminating"),
 ]
 
 COMMANDER = [
@@ -108,11 +167,31 @@ BATTERY = [
 
 ESTIMATOR: list[ParamSpec] = [
     # Estimator (PX4 attitude_estimator_q ATT_* / EKF2_* names).
+    fparam("ATT_W_ACC", 0.2, 0.0, 1.0, "1/s", "Weight of the gravity (tilt) reference in the attitude filter"),
+    # Titan's field is 5e-5 gauss against 2e-5 gauss of noise: a light weight, as PX4's default.
+    fparam("ATT_W_MAG", 0.1, 0.0, 1.0, "1/s", "Weight of the magnetometer (yaw) reference"),
+    # The gyro bias walks 0.0002 rad/s/sqrt(s): PX4's 0.1 would make the yaw loop ring (damping 0.16).
+    fparam("ATT_W_GYRO_BIAS", 0.02, 0.0, 1.0, "1/s", "Gyro bias learning weight (Cobot default)"),
+    fparam("ATT_BIAS_MAX", 0.05, 0.0, 2.0, "rad/s", "Max gyro bias the filter learns"),
+    fparam("ATT_MAG_DECL", 0.0, -180.0, 180.0, "deg", "Magnetic declination"),
+    fparam("EKF2_ACC_NOISE", 0.35, 0.01, 5.0, "m/s^2", "Accelerometer noise of the velocity prediction (per 250 Hz step)"),
+    # The VIO fix is good to a few cm (SIM_NAV_NOISE 0.03 m, SIM_NAV_VNOISE 0.02 m/s): PX4's GNSS
+    # figures (0.5 m, 0.3 m/s) would ignore most of it.
+    fparam("EKF2_GPS_P_NOISE", 0.1, 0.01, 10.0, "m", "Min fix position noise (eph, epv when larger) (Cobot default)"),
+    fparam("EKF2_GPS_V_NOISE", 0.05, 0.01, 5.0, "m/s", "Fix velocity noise (Cobot default)"),
+    fparam("EKF2_BARO_NOISE", 0.2, 0.01, 15.0, "m", "Barometer noise (Cobot default; SIM_BARO_NOISE 0.1 m)"),
+    fparam("EKF2_GPS_P_GATE", 5.0, 1.0, 10.0, "SD", "Gate of the fix position innovation"),
+    fparam("EKF2_GPS_V_GATE", 5.0, 1.0, 10.0, "SD", "Gate of the fix velocity innovation"),
+    fparam("EKF2_BARO_GATE", 5.0, 1.0, 10.0, "SD", "Gate of the barometer innovation"),
+    # A 2 deg tilt error is 0.047 m/s^2 of acceleration on Titan: 0.1 m of drift in 2 s (PX4: 5 s).
+    iparam("EKF2_NOAID_TOUT", 2_000_000, 500_000, 10_000_000, "us", "Dead reckoning limit: position invalid this long "
+           "after the last fused fix (Cobot default)"),
 ]
 
 FAILURE_INJECTION: list[ParamSpec] = [
-    # Failure injection (PX4 SYS_FAILURE_EN).
+    # Failure injection (PX4 SYS_FAILURE_EN). PX4 reads it at boot; here every command reads it.
+    iparam("SYS_FAILURE_EN", 0, 0, 1, "", "Allow MAV_CMD_INJECT_FAILURE (failures can easily cause crashes)"),
 ]
 
-ALL: list[ParamSpec] = (ROTOR_GEOMETRY + RATE + ATTITUDE + POSITION + NAVIGATOR + COMMANDER + BATTERY + ESTIMATOR
-                        + FAILURE_INJECTION)
+ALL: list[ParamSpec] = (ROTOR_GEOMETRY + RATE + ATTITUDE + POSITION + NAVIGATOR + FAILSAFE + COMMANDER + BATTERY + ESTIMATOR
+                        + FAILURE_INJECTION + MANUAL)

@@ -1,5 +1,7 @@
-"""Battery state as PX4 estimates it: load-compensated voltage at start, then coulomb counting,
-with the warning levels BAT_LOW_THR, BAT_CRIT_THR and BAT_EMERGEN_THR."""
+"""Battery state as PX4 estimates it (lib/battery): load-compensated voltage at start, then
+coulomb counting fused with the voltage estimate, weighted more the emptier the voltage says
+the pack is (so a sagging or wrong voltage pulls the estimate down, as in PX4), with the
+warning levels BAT_LOW_THR, BAT_CRIT_THR and BAT_EMERGEN_THR."""
 
 from __future__ import annotations
 
@@ -7,6 +9,9 @@ from fsw.core.mavlink import mav
 from fsw.core.params import ParamStore
 from fsw.cobot.topics import Battery
 from hil.contract import BatteryReading
+
+
+VOLTAGE_WEIGHT = 3e-2  # PX4 Battery::estimateStateOfCharge, per update
 
 
 class BatteryEstimator:
@@ -25,16 +30,22 @@ class BatteryEstimator:
         return min(max((cell - p["BAT1_V_EMPTY"]) / span, 0.0), 1.0) if span > 0 else 0.0
 
     def update(self, time_usec: int, reading: BatteryReading) -> Battery:
+        step_mah = 0.0
         if self.last_time is not None:
-            self.consumed_mah += max(reading.current_a, 0.0) * (time_usec - self.last_time) / 3.6e6
+            step_mah = max(reading.current_a, 0.0) * (time_usec - self.last_time) / 3.6e6
+            self.consumed_mah += step_mah
         self.last_time = time_usec
-        if self.initial is None:
-            self.initial = self.voltage_soc(reading.voltage_v, reading.current_a)
+        by_voltage = self.voltage_soc(reading.voltage_v, reading.current_a)
         capacity = self.p["BAT1_CAPACITY"]
-        if capacity > 0:
-            remaining = max(self.initial - self.consumed_mah / capacity, 0.0)
+        if self.initial is None:
+            self.initial = by_voltage
+            remaining = by_voltage
+        elif capacity > 0:
+            weight = VOLTAGE_WEIGHT * (1.0 - by_voltage)
+            remaining = (1.0 - weight) * self.state.remaining + weight * by_voltage - step_mah / capacity
+            remaining = max(remaining, 0.0)
         else:
-            remaining = self.voltage_soc(reading.voltage_v, reading.current_a)
+            remaining = by_voltage
         self.state = Battery(reading.voltage_v, reading.current_a, self.consumed_mah, remaining, self.warning(remaining))
         return self.state
 

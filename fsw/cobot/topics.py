@@ -52,27 +52,74 @@ class LandedState(IntEnum):
 
 
 class NavState(Enum):
-    """PX4 navigation states this flight software flies (main, sub mode of custom_mode)."""
-    MANUAL = (1, 0)
-    ALTCTL = (2, 0)
-    POSCTL = (3, 0)
-    AUTO_READY = (4, 1)
-    AUTO_TAKEOFF = (4, 2)
-    AUTO_LOITER = (4, 3)
-    AUTO_MISSION = (4, 4)
-    AUTO_RTL = (4, 5)
-    AUTO_LAND = (4, 6)
-    ACRO = (5, 0)
-    OFFBOARD = (6, 0)
-    STABILIZED = (7, 0)
+    """PX4 navigation states this flight software flies."""
+    MANUAL = "manual"
+    ALTCTL = "altctl"
+    POSCTL = "posctl"
+    AUTO_READY = "auto ready"
+    AUTO_TAKEOFF = "auto takeoff"
+    AUTO_LOITER = "auto loiter"
+    AUTO_MISSION = "auto mission"
+    AUTO_RTL = "auto rtl"
+    AUTO_LAND = "auto land"
+    DESCEND = "descend"  # land without a position estimate (failsafe only)
+    ACRO = "acro"
+    OFFBOARD = "offboard"
+    STABILIZED = "stabilized"
+
+    @property
+    def px4_mode(self) -> tuple[int, int]:
+        """(main, sub) mode of PX4's custom_mode; PX4 reports DESCEND as AUTO.LAND."""
+        return PX4_MODES[self]
+
+
+PX4_MODES: dict[NavState, tuple[int, int]] = {
+    NavState.MANUAL: (1, 0),
+    NavState.ALTCTL: (2, 0),
+    NavState.POSCTL: (3, 0),
+    NavState.AUTO_READY: (4, 1),
+    NavState.AUTO_TAKEOFF: (4, 2),
+    NavState.AUTO_LOITER: (4, 3),
+    NavState.AUTO_MISSION: (4, 4),
+    NavState.AUTO_RTL: (4, 5),
+    NavState.AUTO_LAND: (4, 6),
+    NavState.DESCEND: (4, 6),
+    NavState.ACRO: (5, 0),
+    NavState.OFFBOARD: (6, 0),
+    NavState.STABILIZED: (7, 0),
+}
+# What a (main, sub) custom mode selects; DESCEND is never selected by a user.
+SELECTABLE_MODES: dict[tuple[int, int], NavState] = {v: k for k, v in PX4_MODES.items() if k is not NavState.DESCEND}
+
+
+NAN3: Vec = (float("nan"), float("nan"), float("nan"))
 
 
 @dataclass(slots=True)
 class PositionSetpoint:
-    """NaN on a position axis means velocity control on it."""
+    """A trajectory setpoint, as PX4's trajectory_setpoint: NaN on a position axis means velocity
+    control on it, NaN on a velocity axis too means acceleration control (`acc`), and `acc` is
+    otherwise a feed-forward (NaN: none). A NaN yaw holds the heading; `yaw_rate` turns it."""
     pos: Vec
     vel: Vec
     yaw: float
+    acc: Vec = NAN3
+    yaw_rate: float = float("nan")
+
+
+@dataclass(slots=True)
+class AttitudeSetpoint:
+    """Attitude and normalized collective thrust (STABILIZED, MANUAL, offboard attitude)."""
+    q: Quat
+    thrust: float
+    yaw_rate: float = 0.0  # feed-forward, rad/s
+
+
+@dataclass(slots=True)
+class RateSetpoint:
+    """Body rates (FRD, rad/s) and normalized collective thrust (ACRO, offboard body rates)."""
+    rates: Vec
+    thrust: float
 
 
 @dataclass(slots=True)

@@ -57,6 +57,18 @@ def q_rotate_inv(q: Quat, v: Vec) -> Vec:
     return q_rotate(q_conj(q), v)
 
 
+def q_integrate(q: Quat, w: Vec, dt: float) -> Quat:
+    """q advanced by body rates w over dt: first order, renormalized (PX4's derivative1 step)."""
+    qw, qx, qy, qz = q
+    hx, hy, hz = 0.5 * dt * w[0], 0.5 * dt * w[1], 0.5 * dt * w[2]
+    return q_normalize((
+        qw - qx * hx - qy * hy - qz * hz,
+        qx + qw * hx + qy * hz - qz * hy,
+        qy - qx * hz + qw * hy + qz * hx,
+        qz + qx * hy - qy * hx + qw * hz,
+    ))
+
+
 def q_from_euler(roll: float, pitch: float, yaw: float) -> Quat:
     """Quaternion of Z-Y-X (yaw, pitch, roll) Euler angles."""
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
@@ -75,8 +87,13 @@ def q_to_euler(q: Quat) -> Vec:
     w, x, y, z = q
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
+    return roll, pitch, q_yaw(q)
+
+
+def q_yaw(q: Quat) -> float:
+    """The yaw of q, as q_to_euler's, without the roll and pitch."""
+    w, x, y, z = q
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
 def q_from_two_vectors(u: Vec, v: Vec) -> Quat:

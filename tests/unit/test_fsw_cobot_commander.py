@@ -5,8 +5,8 @@ import dataclasses
 import pytest
 
 from fsw.cobot.commander import (
-    ARMABLE_MODES, ARMING_TABLE, FORCE_MAGIC, MODE_REQUIREMENTS, REQUIREMENT_TEXT, ArmingEvent,
-    ArmingState, Commander, Conditions,
+    ARMABLE_MODES, ARMING_TABLE, FORCE_MAGIC, MODE_REQUIREMENTS, MODE_TRANSITIONS, REQUIREMENT_TEXT, USER_MODES,
+    ArmingEvent, ArmingState, Commander, Conditions,
 )
 from fsw.cobot.topics import Battery, NavState
 from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_TEMPORARILY_REJECTED, RESULT_UNSUPPORTED, mav
@@ -19,8 +19,13 @@ def full_battery(remaining=1.0):
 
 
 def all_good() -> Conditions:
-    return Conditions(position=True, home=True, manual=True, offboard=True, mission=True, imu=True,
+    return Conditions(rates=True, attitude=True, altitude=True, position=True, home=True, manual=True, offboard=True, mission=True, imu=True,
                       nav_fix=True, landed=True, battery=full_battery())
+
+
+def put_in(cmd, mode):
+    """Make `mode` both the intended and the flown mode."""
+    cmd.intended = cmd.nav_state = mode
 
 
 @pytest.fixture
@@ -100,27 +105,45 @@ def _other_mode(target):
     return NavState.AUTO_LAND if target is not NavState.AUTO_LAND else NavState.AUTO_LOITER
 
 
-@pytest.mark.parametrize("target", list(MODE_REQUIREMENTS), ids=lambda s: s.name)
+@pytest.mark.parametrize("target", sorted(USER_MODES, key=lambda s: s.name), ids=lambda s: s.name)
 def test_mode_accepted_with_all_requirements(cmd, target):
-    cmd.nav_state = _other_mode(target)
+    put_in(cmd, _other_mode(target))
     cmd.cond = Conditions(**{need: True for need in MODE_REQUIREMENTS[target]})
     answer = cmd.request_mode(target)
     assert answer.result == RESULT_ACCEPTED and answer.reason == "" and answer.ok
     assert cmd.nav_state is target
 
 
-@pytest.mark.parametrize("target,need", [(t, n) for t, needs in MODE_REQUIREMENTS.items() for n in needs],
-                         ids=lambda x: getattr(x, "name", x))
+@pytest.mark.parametrize("target,need", [(t, n) for t, needs in MODE_REQUIREMENTS.items() for n in needs
+                                         if t in USER_MODES], ids=lambda x: getattr(x, "name", x))
 def test_mode_refused_for_each_missing_requirement(cmd, target, need):
     start = _other_mode(target)
-    cmd.nav_state = start
+    put_in(cmd, start)
     cond = all_good()
     setattr(cond, need, False)
     cmd.cond = cond
     answer = cmd.request_mode(target)
     assert answer.result == RESULT_TEMPORARILY_REJECTED and not answer.ok
     assert answer.reason == f"Mode change denied: {target.name}: {REQUIREMENT_TEXT[need]}"
-    assert cmd.nav_state is start
+    assert cmd.nav_state is start and cmd.intended is start
+
+
+@pytest.mark.parametrize("current", list(NavState), ids=lambda s: s.name)
+def test_mode_transition_table_every_row(params, current):
+    """Each row: from `current`, every listed mode is reachable and every other one refused."""
+    assert set(MODE_TRANSITIONS) == set(NavState)
+    for target in NavState:
+        c = Commander(params)
+        c.cond = all_good()
+        put_in(c, current)
+        answer = c.request_mode(target)
+        assert answer.ok == (target in MODE_TRANSITIONS[current] or target is current), (current, target)
+        assert c.nav_state is (target if answer.ok else current)
+
+
+def test_user_modes_all_have_requirements():
+    assert USER_MODES <= set(MODE_REQUIREMENTS)
+    assert NavState.DESCEND not in USER_MODES and NavState.AUTO_READY not in USER_MODES
 
 
 def test_requirement_texts_cover_every_need():
@@ -131,18 +154,14 @@ def test_requirement_texts_cover_every_need():
 
 
 def test_unsupported_mode(cmd):
-    unsupported = [s for s in NavState if s not in MODE_REQUIREMENTS]
-    assert NavState.AUTO_READY in unsupported
+    unsupported = [s for s in NavState if s not in USER_MODES]
+    assert set(unsupported) == {NavState.AUTO_READY, NavState.DESCEND}
     cmd.cond = all_good()
     for target in unsupported:
         answer = cmd.request_mode(target)
         assert answer.result == RESULT_UNSUPPORTED
         assert "not supported" in answer.reason and target.name in answer.reason
         assert cmd.nav_state is NavState.AUTO_LOITER
-
-
-def test_land_needs_nothing(cmd):
-    assert cmd.request_mode(NavState.AUTO_LAND).ok
 
 
 def test_same_mode_accepted(cmd):
@@ -191,7 +210,7 @@ def test_arm_refused_low_battery(ready, params):
 
 
 def test_arm_refused_in_non_armable_mode(ready):
-    ready.nav_state = NavState.AUTO_LAND
+    put_in(ready, NavState.AUTO_LAND)
     answer = ready.request_arm(0)
     assert answer.result == RESULT_TEMPORARILY_REJECTED
     assert answer.reason == "Arming denied: mode AUTO_LAND is not armable"
@@ -207,7 +226,7 @@ def test_arming_check_order(ready):
 
 def test_arm_forced_skips_checks(ready):
     ready.cond.battery = full_battery(0.01)
-    ready.nav_state = NavState.AUTO_LAND
+    put_in(ready, NavState.AUTO_LAND)
     assert ready.request_arm(0, force=True).ok and ready.armed
 
 
@@ -231,11 +250,11 @@ def test_disarm_in_air_refused_unless_forced(ready, events):
 def test_disarm_resets_auto_modes(ready):
     for mode in (NavState.AUTO_LAND, NavState.AUTO_RTL, NavState.AUTO_TAKEOFF):
         assert ready.request_arm(0, force=True).ok
-        ready.nav_state = mode
+        put_in(ready, mode)
         assert ready.request_disarm().ok
-        assert ready.nav_state is NavState.AUTO_LOITER
+        assert ready.nav_state is NavState.AUTO_LOITER and ready.intended is NavState.AUTO_LOITER
     assert ready.request_arm(0).ok
-    ready.nav_state = NavState.POSCTL
+    put_in(ready, NavState.POSCTL)
     ready.request_disarm()
     assert ready.nav_state is NavState.POSCTL
 

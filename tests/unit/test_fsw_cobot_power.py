@@ -2,7 +2,7 @@
 
 import pytest
 
-from fsw.cobot.power import BatteryEstimator
+from fsw.cobot.power import VOLTAGE_WEIGHT, BatteryEstimator
 from fsw.core.mavlink import mav
 from hil.contract import BatteryReading
 
@@ -37,20 +37,28 @@ def test_first_reading_sets_remaining_from_voltage(est):
     assert est.state is b
 
 
-def test_remaining_does_not_jump_with_voltage_after_start(est):
+def test_voltage_sag_moves_remaining_by_at_most_the_fusion_weight(est):
     est.update(0, BatteryReading(12.15, 0.0, 0.0))
-    b = est.update(100_000, BatteryReading(10.6, 0.0, 0.0))  # voltage sag with no current reported
-    assert b.remaining == pytest.approx(1.0)
+    b = est.update(100_000, BatteryReading(10.6, 0.0, 0.0))  # a sag with no current reported
+    assert 1.0 - VOLTAGE_WEIGHT <= b.remaining < 1.0
 
 
-def test_remaining_never_increases_and_never_negative(est):
+def test_sustained_empty_voltage_pulls_remaining_down(est):
+    """PX4 fuses the voltage estimate in, so a pack reading empty (or a wrong sensor) shows."""
+    est.update(0, BatteryReading(12.15, 0.0, 0.0))
+    for i in range(1, 200):  # 20 s of readings at 10 Hz at the empty voltage
+        b = est.update(i * 100_000, BatteryReading(3 * 3.5, 0.0, 0.0))
+    assert b.remaining < 0.01
+    assert b.warning == mav.MAV_BATTERY_CHARGE_STATE_EMERGENCY
+
+
+def test_remaining_never_negative_and_charging_ignored(est):
     est.update(0, BatteryReading(3 * 3.6, 0.0, 0.0))
-    last = est.state.remaining
     for i in range(1, 50):
         b = est.update(i * 3_600_000_000, BatteryReading(3 * 3.6, 50.0, 0.0))
-        assert 0.0 <= b.remaining <= last
-        last = b.remaining
-    assert est.update(50 * 3_600_000_000, BatteryReading(3 * 3.6, -5.0, 0.0)).remaining == last  # charging ignored
+        assert b.remaining >= 0.0
+    consumed = b.consumed_mah
+    assert est.update(50 * 3_600_000_000, BatteryReading(3 * 3.6, -5.0, 0.0)).consumed_mah == consumed
 
 
 def test_consumed_grows_with_current(est):

@@ -163,12 +163,12 @@ PX4_MODES = {
     NavState.MANUAL: (1, 0), NavState.ALTCTL: (2, 0), NavState.POSCTL: (3, 0),
     NavState.AUTO_READY: (4, 1), NavState.AUTO_TAKEOFF: (4, 2), NavState.AUTO_LOITER: (4, 3),
     NavState.AUTO_MISSION: (4, 4), NavState.AUTO_RTL: (4, 5), NavState.AUTO_LAND: (4, 6),
-    NavState.ACRO: (5, 0), NavState.OFFBOARD: (6, 0), NavState.STABILIZED: (7, 0),
+    NavState.DESCEND: (4, 6), NavState.ACRO: (5, 0), NavState.OFFBOARD: (6, 0), NavState.STABILIZED: (7, 0),
 }
 
 
 def test_nav_states_match_px4_numbers():
-    assert {s: s.value for s in NavState} == PX4_MODES
+    assert {s: s.px4_mode for s in NavState} == PX4_MODES
 
 
 @pytest.mark.parametrize("state", list(NavState), ids=lambda s: s.name)

@@ -53,12 +53,18 @@ class PositionController:
         self._prev_vel = None
         self._vel_dot = [0.0, 0.0, 0.0]
 
-    def update(self, pos: Vec, vel: Vec, pos_sp: Vec, vel_ff: Vec, yaw_sp: float, dt: float) -> PositionOutput:
+    def update(self, pos: Vec, vel: Vec, pos_sp: Vec, vel_ff: Vec, yaw_sp: float, dt: float,
+               acc_ff: Vec = (NAN, NAN, NAN)) -> PositionOutput:
+        """An axis with NaN position and NaN velocity is acceleration-controlled by `acc_ff`
+        (PX4's ALTCTL horizontal axes); elsewhere `acc_ff` adds to the velocity PID's output."""
         g = self.g
         vel_sp = [0.0, 0.0, 0.0]
+        acc_only = [math.isnan(pos_sp[k]) and math.isnan(vel_ff[k]) and not math.isnan(acc_ff[k]) for k in range(3)]
         for k in range(3):
             ff = vel_ff[k] if not math.isnan(vel_ff[k]) else 0.0
-            if math.isnan(pos_sp[k]):
+            if acc_only[k]:
+                vel_sp[k] = vel[k]  # no velocity error: the acceleration setpoint rules this axis
+            elif math.isnan(pos_sp[k]):
                 vel_sp[k] = ff
             else:
                 vel_sp[k] = ff + g.pos_p[k] * (pos_sp[k] - pos[k])
@@ -77,13 +83,20 @@ class PositionController:
 
         acc = [0.0, 0.0, 0.0]
         for k in range(3):
+            ff = 0.0 if math.isnan(acc_ff[k]) else acc_ff[k]
+            if acc_only[k]:
+                acc[k] = ff
+                continue
             e = vel_sp[k] - vel[k]
-            acc[k] = g.vel_p[k] * e + self.vel_int[k] - g.vel_d[k] * self._vel_dot[k]
+            acc[k] = g.vel_p[k] * e + self.vel_int[k] - g.vel_d[k] * self._vel_dot[k] + ff
 
         body_z, thrust = self._thrust_from_acc(acc)
         # integrate with anti-windup: stop the vertical integrator while the thrust saturates
         saturated = thrust >= g.thr_max - 1e-9 or thrust <= g.thr_min + 1e-9
         for k in range(3):
+            if acc_only[k]:
+                self.vel_int[k] = 0.0
+                continue
             e = vel_sp[k] - vel[k]
             if k == 2 and saturated and (e * self.vel_int[k] > 0 or thrust >= g.thr_max - 1e-9):
                 continue

@@ -1,0 +1,266 @@
+"""Telemetry of a Cobot: the MAVLink messages built from its topics, and their streams.
+
+Streams run on simulation time at PX4's NORMAL-mode default rates; SET_MESSAGE_INTERVAL changes
+them and REQUEST_MESSAGE sends one message once.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, Codec, MAVLinkMessage, mav, px4_custom_mode
+from fsw.core.params import ParamStore
+from fsw.core.rotation import q_to_euler
+from fsw.cobot.commander import Answer, ArmingState
+from fsw.cobot.flight import FlightSoftware
+from fsw.cobot.offboard import YAW_IGNORE, YAW_RATE_IGNORE
+from fsw.cobot.topics import PositionSetpoint
+
+FLIGHT_SW_VERSION = (0 << 24) | (1 << 16) | (0 << 8) | 0xFF  # 0.1.0 release
+
+# Message id -> default interval (s): PX4 mavlink_main.cpp, MAVLINK_MODE_NORMAL.
+DEFAULT_STREAMS: dict[int, float] = {
+    mav.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
+    mav.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+    mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
+    mav.MAVLINK_MSG_ID_ATTITUDE: 1 / 15,
+    mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 1 / 10,
+    mav.MAVLINK_MSG_ID_ATTITUDE_TARGET: 1 / 2,
+    mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 1 / 5,
+    mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 1.0,
+    mav.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 1 / 1.5,
+    mav.MAVLINK_MSG_ID_BATTERY_STATUS: 2.0,
+    mav.MAVLINK_MSG_ID_HOME_POSITION: 2.0,
+    mav.MAVLINK_MSG_ID_ALTITUDE: 1.0,
+    mav.MAVLINK_MSG_ID_VFR_HUD: 1 / 4,
+}
+
+_SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL | mav.MAV_SYS_STATUS_SENSOR_3D_MAG
+            | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE | mav.MAV_SYS_STATUS_SENSOR_GPS
+            | mav.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | mav.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+            | mav.MAV_SYS_STATUS_SENSOR_YAW_POSITION | mav.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+            | mav.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+            | mav.MAV_SYS_STATUS_AHRS | mav.MAV_SYS_STATUS_SENSOR_BATTERY | mav.MAV_SYS_STATUS_PREARM_CHECK)
+_CONTROL_BITS = (mav.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | mav.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+                 | mav.MAV_SYS_STATUS_SENSOR_YAW_POSITION | mav.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+                 | mav.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
+
+
+class Telemetry:
+    def __init__(self, sysid: int, codec: Codec, fsw: FlightSoftware, params: ParamStore,
+                 send: Callable[[MAVLinkMessage | None], None]):
+        self.sysid = sysid
+        self.codec = codec
+        self.fsw = fsw
+        self.params = params
+        self.send = send
+        self.intervals: dict[int, float] = dict(DEFAULT_STREAMS)
+        self._next_due: dict[int, float] = {mid: 0.0 for mid in self.intervals}
+        self.builders: dict[int, Callable[[], MAVLinkMessage | None]] = {
+            mav.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
+            mav.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
+            mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._extended_sys_state,
+            mav.MAVLINK_MSG_ID_ATTITUDE: self._attitude,
+            mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: self._attitude_quaternion,
+            mav.MAVLINK_MSG_ID_ATTITUDE_TARGET: self._attitude_target,
+            mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self._global_position,
+            mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: self._local_position,
+            mav.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: self._position_target,
+            mav.MAVLINK_MSG_ID_BATTERY_STATUS: self._battery_status,
+            mav.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
+            mav.MAVLINK_MSG_ID_ALTITUDE: self._altitude,
+            mav.MAVLINK_MSG_ID_VFR_HUD: self._vfr_hud,
+            mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
+        }
+
+    def add_builder(self, mid: int, builder: Callable[[], MAVLinkMessage | None], interval_s: float | None = None) -> None:
+        """A message another part of the endpoint builds (MISSION_CURRENT), optionally streamed."""
+        self.builders[mid] = builder
+        if interval_s is not None:
+            self.intervals[mid] = interval_s
+            self._next_due[mid] = 0.0
+
+    def run_streams(self, now_usec: int) -> None:
+        """Send every stream that is due at simulation time `now_usec`."""
+        t = now_usec * 1e-6
+        for mid, due in self._next_due.items():
+            if t >= due:
+                interval = self.intervals[mid]
+                self._next_due[mid] = t + interval if due == 0.0 or t - due > interval else due + interval
+                self.send(self.builders[mid]())
+
+    def set_interval(self, p: tuple[float, ...]) -> Answer:
+        if not math.isfinite(p[0]) or int(p[0]) not in self.builders or int(p[0]) == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+            return Answer(RESULT_DENIED, f"message {p[0]:g} cannot be streamed")
+        mid, interval_us = int(p[0]), p[1]
+        if interval_us == -1:
+            self.intervals.pop(mid, None)
+            self._next_due.pop(mid, None)
+        elif interval_us == 0 or not math.isfinite(interval_us):
+            if mid in DEFAULT_STREAMS:
+                self.intervals[mid] = DEFAULT_STREAMS[mid]
+                self._next_due.setdefault(mid, 0.0)
+        elif interval_us > 0:
+            self.intervals[mid] = max(interval_us * 1e-6, 0.004)
+            self._next_due[mid] = 0.0
+        else:
+            return Answer(RESULT_DENIED, f"invalid interval {interval_us:g} us")
+        return Answer(RESULT_ACCEPTED)
+
+    def request_message(self, message_id: float) -> Answer:
+        mid = int(message_id) if math.isfinite(message_id) else -1
+        builder = self.builders.get(mid)
+        if builder is None:
+            return Answer(RESULT_DENIED, f"message {mid} not available")
+        msg = builder()
+        if msg is None:
+            return Answer(RESULT_DENIED, f"message {mid} has no data yet")
+        self.send(msg)
+        return Answer(RESULT_ACCEPTED)
+
+    # --- message builders -------------------------------------------------------------------
+    def custom_mode(self) -> int:
+        main, sub = self.fsw.commander.nav_state.px4_mode
+        return px4_custom_mode(main, sub)
+
+    def _heartbeat(self) -> MAVLinkMessage:
+        cmd = self.fsw.commander
+        base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if cmd.armed:
+            base |= mav.MAV_MODE_FLAG_SAFETY_ARMED
+        base |= mav.MAV_MODE_FLAG_STABILIZE_ENABLED | mav.MAV_MODE_FLAG_GUIDED_ENABLED | mav.MAV_MODE_FLAG_AUTO_ENABLED
+        if cmd.terminated:
+            status = mav.MAV_STATE_FLIGHT_TERMINATION
+        elif cmd.arming.state is ArmingState.INIT:
+            status = mav.MAV_STATE_BOOT
+        elif cmd.failsafe.decision.takes_control:
+            status = mav.MAV_STATE_CRITICAL
+        else:
+            status = mav.MAV_STATE_ACTIVE if cmd.armed else mav.MAV_STATE_STANDBY
+        return self.codec.mav.heartbeat_encode(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, base, self.custom_mode(), status)
+
+    def _sys_status(self) -> MAVLinkMessage:
+        fsw = self.fsw
+        c = fsw.commander.cond
+        h = fsw.estimator.health
+        health = _CONTROL_BITS if c.attitude else 0
+        for ok, bit in ((h.gyro, mav.MAV_SYS_STATUS_SENSOR_3D_GYRO), (h.accel, mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL),
+                        (h.mag, mav.MAV_SYS_STATUS_SENSOR_3D_MAG), (h.baro, mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE),
+                        (c.attitude, mav.MAV_SYS_STATUS_AHRS), (c.nav_fix and c.position, mav.MAV_SYS_STATUS_SENSOR_GPS)):
+            if ok:
+                health |= bit
+        bat = fsw.battery.latest
+        if bat is not None and bat.remaining >= self.params["BAT_LOW_THR"]:
+            health |= mav.MAV_SYS_STATUS_SENSOR_BATTERY
+        if fsw.commander.armed or not fsw.commander.arming_check():
+            health |= mav.MAV_SYS_STATUS_PREARM_CHECK
+        voltage = int(bat.voltage * 1000) if bat else 65535
+        current = int(bat.current * 100) if bat else -1
+        remaining = int(round(bat.remaining * 100)) if bat and bat.remaining >= 0 else -1
+        return self.codec.mav.sys_status_encode(_SENSORS, _SENSORS, health, 0, voltage, current, remaining, 0, 0, 0, 0, 0, 0)
+
+    def _extended_sys_state(self) -> MAVLinkMessage:
+        return self.codec.mav.extended_sys_state_encode(mav.MAV_VTOL_STATE_UNDEFINED, int(self.fsw.landed_state.latest))
+
+    def _attitude(self) -> MAVLinkMessage | None:
+        s = self.fsw.state.latest
+        if s is None:
+            return None
+        roll, pitch, yaw = q_to_euler(s.q)
+        return self.codec.mav.attitude_encode(s.time_usec // 1000, roll, pitch, yaw, *s.rates)
+
+    def _attitude_quaternion(self) -> MAVLinkMessage | None:
+        s = self.fsw.state.latest
+        if s is None:
+            return None
+        return self.codec.mav.attitude_quaternion_encode(s.time_usec // 1000, *s.q, *s.rates)
+
+    def _relative_alt(self) -> float:
+        s, home = self.fsw.state.latest, self.fsw.home.latest
+        return s.alt - home.alt if s is not None and home is not None else 0.0
+
+    def _attitude_target(self) -> MAVLinkMessage | None:
+        fsw = self.fsw
+        if not fsw.commander.armed:
+            return None
+        rates = fsw.rate_sp or (0.0, 0.0, fsw.yaw_rate_ff)
+        mask = 0 if fsw.rate_sp is not None else 0b11
+        return self.codec.mav.attitude_target_encode(fsw.now // 1000, mask, fsw.q_sp, *rates, fsw.thrust)
+
+    def _position_target(self) -> MAVLinkMessage | None:
+        """The setpoint the position controller flies (PX4 streams its trajectory setpoint)."""
+        fsw = self.fsw
+        sp = fsw.setpoint
+        if not fsw.commander.armed or not isinstance(sp, PositionSetpoint):
+            return None
+        mask = 0
+        for k, v in enumerate(sp.pos + sp.vel + sp.acc):
+            if math.isnan(v):
+                mask |= 1 << k
+        if math.isnan(sp.yaw):
+            mask |= YAW_IGNORE
+        if math.isnan(sp.yaw_rate):
+            mask |= YAW_RATE_IGNORE
+        values = [0.0 if math.isnan(v) else v for v in sp.pos + sp.vel + sp.acc]
+        return self.codec.mav.position_target_local_ned_encode(
+            fsw.now // 1000, mav.MAV_FRAME_LOCAL_NED, mask, *values,
+            0.0 if math.isnan(sp.yaw) else sp.yaw, 0.0 if math.isnan(sp.yaw_rate) else sp.yaw_rate)
+
+    def _global_position(self) -> MAVLinkMessage | None:
+        s = self.fsw.state.latest
+        if s is None or not s.valid:
+            return None
+        hdg = int(round(math.degrees(s.yaw) % 360 * 100))
+        vn, ve, vd = (max(-32768, min(32767, int(round(v * 100)))) for v in s.vel)
+        return self.codec.mav.global_position_int_encode(
+            s.time_usec // 1000, int(round(s.lat * 1e7)), int(round(s.lon * 1e7)), int(round(s.alt * 1000)),
+            int(round(self._relative_alt() * 1000)), vn, ve, vd, hdg)
+
+    def _local_position(self) -> MAVLinkMessage | None:
+        s = self.fsw.state.latest
+        if s is None or not s.valid:
+            return None
+        return self.codec.mav.local_position_ned_encode(s.time_usec // 1000, *s.pos, *s.vel)
+
+    def _battery_status(self) -> MAVLinkMessage | None:
+        b = self.fsw.battery.latest
+        if b is None:
+            return None
+        cells = int(self.params["BAT1_N_CELLS"])
+        voltages = [int(b.voltage * 1000 / cells)] * min(cells, 10) + [65535] * (10 - min(cells, 10))
+        return self.codec.mav.battery_status_encode(
+            0, mav.MAV_BATTERY_FUNCTION_ALL, mav.MAV_BATTERY_TYPE_LION, 0, voltages, int(b.current * 100),
+            int(b.consumed_mah), -1, int(round(b.remaining * 100)) if b.remaining >= 0 else -1, 0, b.warning)
+
+    def _home_position(self) -> MAVLinkMessage | None:
+        h = self.fsw.home.latest
+        if h is None:
+            return None
+        q = (math.cos(h.yaw / 2), 0.0, 0.0, math.sin(h.yaw / 2))
+        return self.codec.mav.home_position_encode(
+            int(round(h.lat * 1e7)), int(round(h.lon * 1e7)), int(round(h.alt * 1000)), *h.pos, q, 0.0, 0.0, 0.0,
+            self.fsw.now)
+
+    def _altitude(self) -> MAVLinkMessage | None:
+        s = self.fsw.state.latest
+        if s is None:
+            return None
+        rel = self._relative_alt()
+        return self.codec.mav.altitude_encode(s.time_usec, s.alt, s.alt, -s.pos[2], rel, rel, math.nan)
+
+    def _vfr_hud(self) -> MAVLinkMessage | None:
+        s = self.fsw.state.latest
+        if s is None:
+            return None
+        ground = math.hypot(s.vel[0], s.vel[1])
+        throttle = int(round(min(max(self.fsw.thrust, 0.0), 1.0) * 100))
+        return self.codec.mav.vfr_hud_encode(ground, ground, int(round(math.degrees(s.yaw) % 360)), throttle, s.alt, -s.vel[2])
+
+    def _autopilot_version(self) -> MAVLinkMessage:
+        caps = (mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+                | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED)
+        return self.codec.mav.autopilot_version_encode(
+            caps, FLIGHT_SW_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0x5353_0000 + self.sysid)
+
+
