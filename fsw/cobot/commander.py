@@ -140,9 +140,10 @@ class Answer:
 class Commander:
     """Arming, the user's intended mode, and the mode actually flown (the failsafe may override)."""
 
-    def __init__(self, params: ParamStore, on_event=None):
+    def __init__(self, params: ParamStore, on_event=None, refresh=None):
         self.p = params
         self._on_event = on_event or (lambda severity, text: None)
+        self._refresh = refresh or (lambda: None)  # brings `cond` up to date before a request
         self.arming = StateMachine("arming", ARMING_TABLE, ArmingState.INIT, self._on_arming_change)
         self.intended = NavState.AUTO_LOITER
         self.nav_state = NavState.AUTO_LOITER
@@ -212,6 +213,7 @@ class Commander:
 
     # --- requests ----------------------------------------------------------------------------
     def request_arm(self, now: int, force: bool = False) -> Answer:
+        self._refresh()
         if self.armed:
             return Answer(RESULT_ACCEPTED)
         if force and self.arming.state is not ArmingState.INIT and not self.terminated:
@@ -238,6 +240,7 @@ class Commander:
         """A user's mode switch: it becomes the intended mode and ends a failsafe that allows it."""
         if target is self.intended and not self.failsafe.decision.takes_control:
             return Answer(RESULT_ACCEPTED)
+        self._refresh()
         reason = self.mode_check(target)
         if reason:
             result = RESULT_UNSUPPORTED if target not in USER_MODES else RESULT_TEMPORARILY_REJECTED

@@ -34,13 +34,14 @@ from fsw.cobot.topics import (
 )
 from fsw.core.geo import GeoOrigin
 from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, RESULT_TEMPORARILY_REJECTED
-from fsw.core.rotation import q_from_euler
+from fsw.core.rotation import q_rotate
 from hil.contract import SensorStep
 
 POSITION_DIVIDER = 5  # position control at a fifth of the HIL rate (50 Hz at 250 Hz)
 MOTORS = 4
 LIFTOFF_CLIMB_MPS = 0.1  # a landed vehicle's setpoint must ask for at least this climb to spin up
 CENTRED = Sticks()
+Z_AXIS = (0.0, 0.0, 1.0)
 
 Setpoint = PositionSetpoint | AttitudeSetpoint | RateSetpoint
 
@@ -82,7 +83,7 @@ class FlightSoftware:
         self.estimator = Estimator(params)
         self.injector = FailureInjector(params, seed)
         self.power = BatteryEstimator(params)
-        self.commander = Commander(params, statustext)
+        self.commander = Commander(params, statustext, self._refresh_conditions)
         self.navigator = Navigator(params)
         self.manual = ManualInput(params)
         self.manual_flight = ManualFlight(params)
@@ -94,11 +95,11 @@ class FlightSoftware:
         self.last_gcs_heartbeat: int | None = None
         self.mission_problem = "no mission"  # why the stored mission cannot be flown ('' when it can)
         self._mission_home: Home | None = None  # the home the feasibility was checked against
-        self._mission_dirty = True
         self.last_time: int | None = None
         self.steps = 0
         self.setpoint: Setpoint | None = None  # what the flown mode asks for (telemetry and logs)
         self.thrust = 0.0
+        self.vertical_thrust: float | None = None  # set in position-controlled modes
         self.vel_sp_z = 0.0
         self.q_sp = (1.0, 0.0, 0.0, 0.0)
         self.rate_sp: tuple[float, float, float] | None = None  # set when the mode commands body rates
@@ -114,7 +115,7 @@ class FlightSoftware:
         rate_max = tuple(math.radians(p[f"MC_{a}RATE_MAX"]) for a in ("ROLL", "PITCH", "YAW"))
         self.attitude = AttitudeController((p["MC_ROLL_P"], p["MC_PITCH_P"], p["MC_YAW_P"]), p["MC_YAW_WEIGHT"], rate_max)
         self.rate = RateController(rate_gains(p))
-        self.mixer = Mixer(rotors(p))
+        self.mixer = Mixer(rotors(p), airmode=p["MC_AIRMODE"] > 0)
 
     def _retune(self) -> None:
         """Apply changed gains without resetting the controllers' integrators."""
@@ -134,11 +135,17 @@ class FlightSoftware:
         runner = self.navigator.mission
         if items_changed:
             runner.load(items, current)
-            self._mission_dirty = True
+            self._check_mission()
         else:
             runner.set_current(current)
         if self.commander.nav_state is NavState.AUTO_MISSION and self.state.latest is not None:
             self.navigator.enter(NavState.AUTO_MISSION, self.state.latest, self.home.latest)
+
+    def _check_mission(self) -> None:
+        """PX4's feasibility check, against the current home, whenever the mission or home changes."""
+        self._mission_home = self.home.latest
+        self.mission_problem = mission_problem(self.navigator.mission.items, self.home.latest, self.p["MIS_DIST_1WP"])
+        self.commander.cond.mission = not self.mission_problem
 
     def gcs_heartbeat(self) -> None:
         """A ground station's HEARTBEAT arrived (the data-link-loss failsafe watches these)."""
@@ -208,14 +215,19 @@ class FlightSoftware:
             return self.injector.apply_outputs(self.controls), cmd.armed
 
         rate_sp = self.rate_sp if self.rate_sp is not None else self.attitude.update(state.q, self.q_sp, self.yaw_rate_ff)
-        torque = self.rate.update(state.rates, rate_sp, dt, integrate=not landed)
-        thrusts = self.mixer.mix(self.thrust, *torque)
+        torque = self.rate.update(state.rates, rate_sp, dt, integrate=not landed, saturation=self.mixer.saturation)
+        thrusts = self.mixer.mix(self._tilt_compensated(state), *torque)
         self.controls = [thrust_to_output(t) for t in thrusts]
         delivered = self.injector.apply_outputs(self.controls)
         self.failure_detector.update(now, state.q, self.controls, delivered)
         self.land_detector.update(state, armed, self.thrust, self.vel_sp_z)
         self._publish_landed()
         return delivered, cmd.armed
+
+    def _refresh_conditions(self) -> None:
+        """Inputs that arrived since the last step (setpoints, sticks) count for a request now."""
+        if self.state.latest is not None:
+            self._update_conditions(self.now, self.state.latest)
 
     def _update_conditions(self, now: int, state: VehicleState) -> None:
         cmd = self.commander
@@ -232,10 +244,8 @@ class FlightSoftware:
         c.landed = self.land_detector.landed
         c.manual = self.manual.fresh(now)
         c.offboard = self.offboard.fresh(now)
-        if self._mission_dirty or self._mission_home is not self.home.latest:
-            self._mission_home, self._mission_dirty = self.home.latest, False
-            self.mission_problem = mission_problem(self.navigator.mission.items, self.home.latest, self.p["MIS_DIST_1WP"])
-        c.mission = not self.mission_problem
+        if self._mission_home is not self.home.latest:
+            self._check_mission()
         p = self.p
         f.gcs_connection_lost = self.last_gcs_heartbeat is not None and now - self.last_gcs_heartbeat > p["COM_DL_LOSS_T"] * 1e6
         f.manual_control_lost = not c.manual
@@ -274,6 +284,7 @@ class FlightSoftware:
         self.setpoint = sp
         self.rate_sp = None
         self.yaw_rate_ff = 0.0
+        self.vertical_thrust = None
         if isinstance(sp, RateSetpoint):
             self.rate_sp, self.thrust, self.vel_sp_z = sp.rates, sp.thrust, 0.0
         elif isinstance(sp, AttitudeSetpoint):
@@ -284,7 +295,11 @@ class FlightSoftware:
     def _navigate(self, state: VehicleState, now: int, dt: float) -> PositionSetpoint:
         nav, cmd = self.navigator, self.commander
         sp = nav.update(state, self.home.latest, self.land_detector.landed, dt, now)
-        if nav.mode is NavState.AUTO_TAKEOFF and nav.finished:
+        if nav.wants_rtl:
+            nav.wants_rtl = False
+            cmd.set_intended(NavState.AUTO_RTL)
+            self.statustext(6, "Mission finished, returning")
+        elif nav.mode is NavState.AUTO_TAKEOFF and nav.finished:
             cmd.set_intended(NavState.AUTO_LOITER)
             nav.hold_at(nav.goal_xy, nav.goal_z)
             self._flown = cmd.nav_state
@@ -304,6 +319,17 @@ class FlightSoftware:
         self.q_sp = out.q_sp
         self.thrust = out.thrust
         self.vel_sp_z = out.vel_sp[2]
+        self.vertical_thrust = out.thrust * q_rotate(out.q_sp, Z_AXIS)[2]
+
+    def _tilt_compensated(self, state: VehicleState) -> float:
+        """The collective that gives the position controller's vertical thrust at the attitude the
+        vehicle has now, not the one it is turning to: while it rotates between two tilted
+        setpoints (a corner of an offboard square) it must not climb."""
+        if self.vertical_thrust is None:
+            return self.thrust
+        up = q_rotate(state.q, Z_AXIS)[2]
+        floor = math.cos(math.radians(self.p["MPC_TILTMAX_AIR"]))
+        return min(self.vertical_thrust / max(up, floor), self.p["MPC_THR_MAX"])
 
     def _wants_liftoff(self, state: VehicleState) -> bool:
         """A landed vehicle spins up only when its setpoint asks to climb (PX4 takeoff handling)."""

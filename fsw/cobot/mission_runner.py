@@ -3,7 +3,8 @@
 The runner walks the stored items: DO_ items take effect at once (DO_CHANGE_SPEED sets the
 cruise speed, DO_JUMP jumps back a counted number of times, the others are stored commands with
 nothing to do here) and count as reached; a NAV_ item is the target until the navigator says it
-is complete. Items with global frames are placed in the local NED frame around home.
+is complete. NAV_RETURN_TO_LAUNCH ends the mission: the vehicle continues in RTL mode (as PX4
+does). Items with global frames are placed in the local NED frame around home.
 """
 
 from __future__ import annotations
@@ -117,6 +118,11 @@ class MissionRunner:
         """The active NAV_ item is done: report it and move on."""
         self.reached.append(self.current)
         self.current += 1
+        self.finished = self.current >= len(self.items)
+
+    def hand_over(self) -> None:
+        """A NAV_RETURN_TO_LAUNCH item ends the mission in RTL mode; PX4 reports no reached for it."""
+        self.finished = True
 
     def _do(self, item) -> None:
         if item.command == mav.MAV_CMD_DO_JUMP:

@@ -51,6 +51,8 @@ class Navigator:
         self._reached_at: int | None = None  # when the item's position was reached (for its hold)
         self._mission_takeoff = False  # climbing before the first item (mission started landed)
         self._mission_landing = False  # the active item lands (NAV_LAND, or RTL's final phase)
+        self._mission_landed = False  # a landing item completed: stay down until disarmed
+        self.wants_rtl = False  # the mission reached a NAV_RETURN_TO_LAUNCH: the commander switches to RTL
 
     def enter(self, mode: NavState, state: VehicleState, home: Home | None) -> None:
         self.mode = mode
@@ -66,7 +68,9 @@ class Navigator:
             self.goal_xy = _stopping_point((x, y), (state.vel[0], state.vel[1]), self.p["MPC_ACC_HOR"])
             self.goal_z = _stopping_point((z,), (state.vel[2],), self.p["MPC_ACC_UP_MAX"])[0]
         elif mode is NavState.AUTO_TAKEOFF and home is not None:
-            alt = self.takeoff_alt if self.takeoff_alt is not None else home.alt + self.p["MIS_TAKEOFF_ALT"]
+            # PX4 Takeoff: a commanded altitude below home + MIS_TAKEOFF_ALT is raised to it
+            minimum = home.alt + self.p["MIS_TAKEOFF_ALT"]
+            alt = max(self.takeoff_alt, minimum) if self.takeoff_alt is not None else minimum
             self.goal_z = home.pos[2] - (alt - home.alt)
         elif mode is NavState.AUTO_RTL:
             self._start_rtl(z, home)
@@ -74,6 +78,7 @@ class Navigator:
             self._item_seq = None
             self._reached_at = None
             self._mission_landing = False
+            self._mission_landed = False
             first = self.mission.active(home) if home is not None else None
             on_ground = home is not None and z > home.pos[2] - TAKEOFF_DONE_M
             self._mission_takeoff = on_ground and first is not None and first.command != mav.MAV_CMD_NAV_TAKEOFF
@@ -162,6 +167,8 @@ class Navigator:
     def _mission(self, state: VehicleState, home: Home, landed: bool, dt: float, now: int) -> PositionSetpoint:
         p = self.p
         cruise = self.cruise()
+        if self._mission_landed:
+            return self._land(state, home, dt)
         if self._mission_takeoff:
             if abs(state.pos[2] - self.goal_z) < TAKEOFF_DONE_M:
                 self._mission_takeoff = False
@@ -173,13 +180,13 @@ class Navigator:
         if target.seq != self._item_seq:
             self._start_item(target, state, home)
         if target.command == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            sp = self._rtl(state, home, dt)
-            if landed and self.rtl_phase is RtlPhase.LAND:
-                self.mission.complete()
-            return sp if sp is not None else self._ramped(cruise, p["MPC_Z_VEL_MAX_UP"], p["MPC_Z_VEL_MAX_DN"], dt)
+            self.mission.hand_over()
+            self.wants_rtl = True
+            return self._ramped(cruise, p["MPC_Z_VEL_MAX_UP"], p["MPC_Z_VEL_MAX_DN"], dt)
         if self._mission_landing:
             if landed:
                 self.mission.complete()
+                self._mission_landed = True
             return self._land(state, home, dt)
         self._steer(state, target)
         if self._item_reached(state, target):
@@ -201,8 +208,6 @@ class Navigator:
             self.goal_xy = (x, y)
         if not math.isnan(z):
             self.goal_z = z
-        if target.command == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            self._start_rtl(state.pos[2], home)
         if math.isfinite(target.yaw):
             self.yaw = target.yaw
 

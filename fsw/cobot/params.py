@@ -46,6 +46,7 @@ ATTITUDE = [
     fparam("MC_PITCH_P", 6.5, 0.0, 20.0, "1/s", "Pitch angle P gain"),
     fparam("MC_YAW_P", 2.8, 0.0, 10.0, "1/s", "Yaw angle P gain"),
     fparam("MC_YAW_WEIGHT", 0.4, 0.0, 1.0, "", "Yaw weight in the attitude error"),
+    iparam("MC_AIRMODE", 0, 0, 1, "", "Airmode: raise the collective to keep roll/pitch torque (PX4 default off)"),
     fparam("MC_ROLLRATE_MAX", 220.0, 0.0, 1800.0, "deg/s", "Max roll rate"),
     fparam("MC_PITCHRATE_MAX", 220.0, 0.0, 1800.0, "deg/s", "Max pitch rate"),
     fparam("MC_YAWRATE_MAX", 100.0, 0.0, 1800.0, "deg/s", "Max yaw rate"),
@@ -170,11 +171,12 @@ ESTIMATOR: list[ParamSpec] = [
     fparam("ATT_W_ACC", 0.2, 0.0, 1.0, "1/s", "Weight of the gravity (tilt) reference in the attitude filter"),
     # Titan's field is 5e-5 gauss against 2e-5 gauss of noise: a light weight, as PX4's default.
     fparam("ATT_W_MAG", 0.1, 0.0, 1.0, "1/s", "Weight of the magnetometer (yaw) reference"),
-    # The gyro bias walks 0.0002 rad/s/sqrt(s): PX4's 0.1 would make the yaw loop ring (damping 0.16).
-    fparam("ATT_W_GYRO_BIAS", 0.02, 0.0, 1.0, "1/s", "Gyro bias learning weight (Cobot default)"),
+    # The bias integrates the weighted correction: 0.05 damps the tilt loop critically (PX4's 0.1:
+    # 0.71) and the yaw loop at 0.71 (0.5), and feeds half as much heading noise into the bias.
+    fparam("ATT_W_GYRO_BIAS", 0.05, 0.0, 1.0, "1/s", "Gyro bias learning weight (Cobot default)"),
     fparam("ATT_BIAS_MAX", 0.05, 0.0, 2.0, "rad/s", "Max gyro bias the filter learns"),
     fparam("ATT_MAG_DECL", 0.0, -180.0, 180.0, "deg", "Magnetic declination"),
-    fparam("EKF2_ACC_NOISE", 0.35, 0.01, 5.0, "m/s^2", "Accelerometer noise of the velocity prediction (per 250 Hz step)"),
+    fparam("EKF2_ACC_NOISE", 0.35, 0.01, 5.0, "m/s^2", "Accelerometer noise of the velocity prediction (1 sigma a step)"),
     # The VIO fix is good to a few cm (SIM_NAV_NOISE 0.03 m, SIM_NAV_VNOISE 0.02 m/s): PX4's GNSS
     # figures (0.5 m, 0.3 m/s) would ignore most of it.
     fparam("EKF2_GPS_P_NOISE", 0.1, 0.01, 10.0, "m", "Min fix position noise (eph, epv when larger) (Cobot default)"),

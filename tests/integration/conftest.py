@@ -1,7 +1,8 @@
 """A real swarm for integration tests: `shapeshifter launch` as a user runs it.
 
-One swarm (3 cobots, cobot 3 with a nearly empty battery) serves the whole session; it runs
-faster than real time. Its teardown checks what a user relies on: SIGTERM stops every process
+One swarm serves the whole session; it runs faster than real time. Cobot 1 flies the MAVSDK
+takeoff and mission tests, cobot 2 offboard, data-link loss and MAVProxy, cobot 3 has a nearly
+empty battery (refused arming, bad input), cobot 4 takes the failure injection and the restart. Its teardown checks what a user relies on: SIGTERM stops every process
 within the grace period with exit status 0 and leaves no orphan.
 """
 
@@ -17,6 +18,7 @@ from pathlib import Path
 import pytest
 
 LOW_BATTERY_SYSID = 3
+COBOTS = 4
 SPEED = "3"
 
 
@@ -40,15 +42,19 @@ def swarm(tmp_path_factory):
     out = run_dir / "launcher.out"
     with open(out, "wb") as f:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "fsw.cli", "launch", "--cobots", "3", "--speed", SPEED, "--run-dir", str(run_dir),
+            [sys.executable, "-m", "fsw.cli", "launch", "--cobots", str(COBOTS), "--speed", SPEED, "--run-dir", str(run_dir),
              "--battery", f"{LOW_BATTERY_SYSID}=0.1", "--no-table"],
             stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    extra: list[subprocess.Popen] = []  # processes a test restarted by hand, outside the launcher
     try:
-        # the status table shows every cobot in the barrier once the sim reports 3 members
-        _wait_for_status(out, "lockstep      3", 60)
+        # the status table shows every cobot in the barrier once the sim reports all members
+        _wait_for_status(out, f"lockstep      {COBOTS}", 60)
         children = _children_of(proc.pid)
-        yield {"proc": proc, "run_dir": run_dir, "children": children}
+        yield {"proc": proc, "run_dir": run_dir, "children": children, "extra": extra}
     finally:
+        for p in extra:
+            p.send_signal(signal.SIGTERM)
+            assert p.wait(timeout=10) == 0, f"restarted process {p.args} did not stop cleanly"
         proc.send_signal(signal.SIGTERM)
         try:
             code = proc.wait(timeout=10)

@@ -1,14 +1,25 @@
-"""Helpers shared by integration tests: hostile UDP traffic and a Zenoh view of node status."""
+"""Helpers shared by integration tests: ground stations (MAVSDK, pymavlink), hostile UDP
+traffic, the swarm's processes and a Zenoh view of node status."""
 
 from __future__ import annotations
 
 import asyncio
+import math
+import os
 import random
 import socket
+import struct
 import threading
+import time
+from contextlib import aclosing, asynccontextmanager
+from pathlib import Path
 
-from fsw.core.mavlink import Codec, DatagramParser, mav
-from fsw.core.transport import Transport
+os.environ.setdefault("MAVLINK20", "1")
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
+from pymavlink import mavutil  # noqa: E402
+
+from fsw.core.mavlink import Codec, DatagramParser, mav, px4_custom_mode  # noqa: E402
+from fsw.core.transport import Transport  # noqa: E402
 
 UDP_PORTS = (14580, 14581, 14582, 18570)
 
@@ -76,3 +87,121 @@ async def node_status(node: str, timeout: float = 10.0):
         return await asyncio.wait_for(got, timeout)
     finally:
         transport.close()
+
+
+def int_wire(value: int) -> float:
+    """PX4's bytewise encoding of an INT32 parameter in PARAM_SET's float field."""
+    return struct.unpack("<f", struct.pack("<i", value))[0]
+
+
+def api_port(sysid: int) -> int:
+    """The UDP port a ground script listens on for Cobot `sysid` (PX4 SITL: 14540 + instance)."""
+    return 14539 + sysid
+
+
+async def first(agen, pred, timeout: float):
+    """The first item of a MAVSDK subscription that satisfies `pred`, within `timeout` s."""
+    async def run():
+        async with aclosing(agen) as it:
+            async for item in it:
+                if pred(item):
+                    return item
+    return await asyncio.wait_for(run(), timeout)
+
+
+@asynccontextmanager
+async def mavsdk_drone(sysid: int):
+    """MAVSDK (as a ground station) connected to Cobot `sysid` on its API port."""
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(cfg) as mavsdk:
+        await mavsdk.add_any_connection(f"udpin://0.0.0.0:{api_port(sysid)}")
+        drone = await mavsdk.first_autopilot(timeout_s=30)
+        assert drone is not None, f"no autopilot on {api_port(sysid)}"
+        assert await drone.get_system_id() == sysid
+        yield drone
+
+
+def mode_is(sysid: int, state):
+    """A HEARTBEAT predicate: system `sysid` flies navigation state `state`."""
+    word = px4_custom_mode(*state.px4_mode)
+    return lambda hb: hb.get_srcSystem() == sysid and hb.custom_mode == word
+
+
+def disarmed(sysid: int):
+    return lambda hb: hb.get_srcSystem() == sysid and not hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+
+
+class Gcs:
+    """A pymavlink ground station on a Cobot's API port, sending its HEARTBEAT at 1 Hz (wall
+    time) until `stop_heartbeat()`; what it receives is read with `wait`."""
+
+    def __init__(self, sysid: int):
+        self.sysid = sysid
+        self.conn = mavutil.mavlink_connection(f"udpin:0.0.0.0:{api_port(sysid)}", source_system=255,
+                                               source_component=190)
+        self._beat = threading.Event()
+        self._beat.set()
+        self._closed = threading.Event()
+        self._lock = threading.Lock()
+        self.wait("HEARTBEAT", 20, lambda m: m.get_srcSystem() == sysid)
+        threading.Thread(target=self._heartbeats, daemon=True).start()
+
+    def _heartbeats(self) -> None:
+        while not self._closed.wait(1.0):
+            if self._beat.is_set():
+                self.send(lambda m: m.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0))
+
+    def send(self, fn) -> None:
+        with self._lock:
+            fn(self.conn.mav)
+
+    def stop_heartbeat(self) -> None:
+        self._beat.clear()
+
+    def wait(self, types, timeout: float, pred=lambda m: True):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            msg = self.conn.recv_match(type=types, blocking=True, timeout=0.5)
+            if msg is not None and pred(msg):
+                return msg
+        raise AssertionError(f"no {types} matching within {timeout} s")
+
+    def command(self, command: int, *params: float, timeout: float = 10.0):
+        """COMMAND_LONG to the Cobot's autopilot; its COMMAND_ACK."""
+        p = list(params) + [0.0] * (7 - len(params))
+        self.send(lambda m: m.command_long_send(self.sysid, 1, command, 0, *p))
+        return self.wait("COMMAND_ACK", timeout, lambda m: m.command == command)
+
+    def take_off(self) -> None:
+        """Arm, NAV_TAKEOFF (to MIS_TAKEOFF_ALT), and wait until the Cobot holds there."""
+        from fsw.cobot.topics import NavState
+        assert self.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == mav.MAV_RESULT_ACCEPTED
+        assert self.command(mav.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7).result == mav.MAV_RESULT_ACCEPTED
+        self.wait("HEARTBEAT", 30, mode_is(self.sysid, NavState.AUTO_TAKEOFF))
+        self.wait("HEARTBEAT", 60, mode_is(self.sysid, NavState.AUTO_LOITER))
+
+    def land(self) -> None:
+        """NAV_LAND, and wait until the Cobot has landed and disarmed itself."""
+        assert self.command(mav.MAV_CMD_NAV_LAND).result == mav.MAV_RESULT_ACCEPTED
+        self.wait("HEARTBEAT", 120, disarmed(self.sysid))
+
+    def close(self) -> None:
+        self._closed.set()
+        self.conn.close()
+
+
+def pid_of_cobot(children: list[int], sysid: int) -> int:
+    for pid in children:
+        args = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        if b"fsw.cobot" in args and args[args.index(b"--sysid") + 1] == str(sysid).encode():
+            return pid
+    raise AssertionError(f"no process for cobot {sysid}")
+
+
+def wait_text(path: Path, needle: str, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and needle in path.read_text(errors="replace"):
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"{needle!r} not in {path}")

@@ -12,18 +12,10 @@ from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync
 
-from tests.integration.ground import Sprayer, node_status
+from tests.integration.conftest import COBOTS
+from tests.integration.ground import Sprayer, first, mavsdk_drone, node_status
 
 pytestmark = pytest.mark.integration
-
-
-async def first(agen, pred, timeout: float):
-    async def run():
-        async with aclosing(agen) as it:
-            async for item in it:
-                if pred(item):
-                    return item
-    return await asyncio.wait_for(run(), timeout)
 
 
 async def test_takeoff_hold_land_autodisarm(swarm):
@@ -41,12 +33,7 @@ async def test_takeoff_hold_land_autodisarm(swarm):
 
 
 async def _fly():
-    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-    async with Mavsdk(cfg) as mavsdk:
-        await mavsdk.add_any_connection("udpin://0.0.0.0:14540")
-        drone = await mavsdk.first_autopilot(timeout_s=30)
-        assert drone is not None, "no autopilot on 14540"
-        assert await drone.get_system_id() == 1
+    async with mavsdk_drone(1) as drone:
         action, telemetry, param = ActionAsync(drone), TelemetryAsync(drone), ParamAsync(drone)
         takeoff_alt = await param.get_param_float("MIS_TAKEOFF_ALT")
         assert takeoff_alt == pytest.approx(2.5)
@@ -74,9 +61,10 @@ async def test_systems_on_gcs_link(swarm):
         await mavsdk.add_any_connection("udpin://0.0.0.0:14550")
         ids: set[int] = set()
         deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and len(ids) < 4:
+        expected = {*range(1, COBOTS + 1), 200}
+        while time.monotonic() < deadline and len(ids) < len(expected):
             for system in await mavsdk.get_systems():
                 if await system.is_connected():
                     ids.add(await system.get_system_id())
             await asyncio.sleep(0.2)
-        assert ids == {1, 2, 3, 200}
+        assert ids == expected

@@ -12,13 +12,9 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
 from tests.integration.conftest import LOW_BATTERY_SYSID  # noqa: E402
+from tests.integration.ground import int_wire  # noqa: E402
 
 pytestmark = pytest.mark.integration
-
-
-def int_to_wire(value: int) -> float:
-    """PX4's bytewise encoding of an INT32 parameter in the float field."""
-    return struct.unpack("<f", struct.pack("<i", value))[0]
 
 
 def wire_to_int(value: float) -> int:
@@ -57,7 +53,7 @@ def test_param_set_and_read_back(swarm):
         assert wait_param(conn, "MPC_XY_CRUISE").param_value == pytest.approx(1.25)
         assert read_param(conn, 2, "MPC_XY_CRUISE").param_value == pytest.approx(1.25)
         # integers travel bytewise, as PX4 encodes them
-        conn.mav.param_set_send(2, 1, b"BAT1_N_CELLS", int_to_wire(4), mavutil.mavlink.MAV_PARAM_TYPE_INT32)
+        conn.mav.param_set_send(2, 1, b"BAT1_N_CELLS", int_wire(4), mavutil.mavlink.MAV_PARAM_TYPE_INT32)
         echoed = wait_param(conn, "BAT1_N_CELLS")
         assert echoed.param_type == mavutil.mavlink.MAV_PARAM_TYPE_INT32
         assert wire_to_int(echoed.param_value) == 4
@@ -66,7 +62,7 @@ def test_param_set_and_read_back(swarm):
         assert wait_param(conn, "MIS_TAKEOFF_ALT").param_value == pytest.approx(2.5)
     finally:
         conn.mav.param_set_send(2, 1, b"MPC_XY_CRUISE", 1.7, mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
-        conn.mav.param_set_send(2, 1, b"BAT1_N_CELLS", int_to_wire(3), mavutil.mavlink.MAV_PARAM_TYPE_INT32)
+        conn.mav.param_set_send(2, 1, b"BAT1_N_CELLS", int_wire(3), mavutil.mavlink.MAV_PARAM_TYPE_INT32)
         conn.close()
 
 

@@ -8,30 +8,12 @@ from __future__ import annotations
 import os
 import signal
 import time
-from pathlib import Path
 
 import pytest
 
-from tests.integration.ground import node_status
+from tests.integration.ground import node_status, pid_of_cobot, wait_text
 
 pytestmark = pytest.mark.integration
-
-
-def pid_of_cobot(children: list[int], sysid: int) -> int:
-    for pid in children:
-        args = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
-        if b"fsw.cobot" in args and args[args.index(b"--sysid") + 1] == str(sysid).encode():
-            return pid
-    raise AssertionError(f"no process for cobot {sysid}")
-
-
-def wait_text(path: Path, needle: str, timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if needle in path.read_text(errors="replace"):
-            return
-        time.sleep(0.1)
-    raise AssertionError(f"{needle!r} not in {path}")
 
 
 async def test_silent_cobot_leaves_and_rejoins_the_barrier(swarm):
@@ -53,6 +35,7 @@ async def test_silent_cobot_leaves_and_rejoins_the_barrier(swarm):
 
 
 async def test_dead_cobot_is_reported_and_the_rest_keep_running(swarm):
+    members = (await node_status("sim")).members
     pid = pid_of_cobot(swarm["children"], 3)
     os.kill(pid, signal.SIGKILL)
     out = swarm["run_dir"] / "launcher.out"
@@ -61,4 +44,4 @@ async def test_dead_cobot_is_reported_and_the_rest_keep_running(swarm):
     assert swarm["proc"].poll() is None
     before = (await node_status("sim")).time_usec
     status = await node_status("sim")
-    assert status.time_usec > before and status.members == 2
+    assert status.time_usec > before and status.members == members - 1

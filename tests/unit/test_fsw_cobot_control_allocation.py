@@ -105,8 +105,9 @@ def test_outputs_always_in_unit_range(mixer):
         assert all(0.0 <= t <= 1.0 for t in out), (u, out)
 
 
-def test_low_thrust_keeps_roll_pitch_torque_by_raising_collective(mixer, geometry):
+def test_airmode_keeps_roll_pitch_torque_at_low_thrust_by_raising_collective(geometry):
     b = effectiveness(geometry)
+    mixer = Mixer(geometry, airmode=True)
     rng = random.Random(9)
     for _ in range(300):
         thrust = rng.uniform(0.0, 0.02)
@@ -117,6 +118,37 @@ def test_low_thrust_keeps_roll_pitch_torque_by_raising_collective(mixer, geometr
         assert achieved[2] == pytest.approx(pitch, abs=1e-12)
         assert achieved[0] >= thrust - 1e-12  # the collective only went up
         assert min(out) == pytest.approx(0.0, abs=1e-12) or achieved[0] == pytest.approx(thrust)
+
+
+def test_without_airmode_low_thrust_keeps_the_collective_and_cuts_roll_pitch(mixer, geometry):
+    """PX4's default (MC_AIRMODE 0): the collective never rises; the torque keeps its direction."""
+    b = effectiveness(geometry)
+    rng = random.Random(10)
+    for _ in range(300):
+        thrust = rng.uniform(0.001, 0.02)
+        roll, pitch = rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2)
+        out = np.array(mixer.mix(thrust, roll, pitch, 0.0))
+        achieved = b @ out
+        assert achieved[0] == pytest.approx(thrust, abs=1e-12)
+        assert min(out) >= -1e-12
+        cut = mixer.saturation[:2] != (0, 0)
+        if cut:
+            assert min(out) == pytest.approx(0.0, abs=1e-12)
+            assert mixer.saturation[:2] == (np.sign(roll), np.sign(pitch))
+            k = achieved[1] / roll
+            assert 0 <= k < 1 and achieved[2] == pytest.approx(k * pitch, abs=1e-12)
+        else:
+            assert achieved[1:3] == pytest.approx([roll, pitch], abs=1e-12)
+
+
+def test_no_saturation_reported_for_a_mix_that_fits(mixer):
+    mixer.mix(0.5, 0.01, -0.01, 0.01)
+    assert mixer.saturation == (0, 0, 0)
+
+
+def test_yaw_saturation_reported(mixer):
+    mixer.mix(0.05, 0.0, 0.0, -0.5)
+    assert mixer.saturation == (0, 0, -1)
 
 
 def test_high_thrust_keeps_roll_pitch_torque_by_lowering_collective(mixer, geometry):

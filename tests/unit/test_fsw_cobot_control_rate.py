@@ -2,7 +2,7 @@
 
 import pytest
 
-from fsw.cobot.control.rate import RateController, RateGains
+from fsw.cobot.control.rate import I_FADE_RATE, RateController, RateGains
 from fsw.cobot.flight import rate_gains
 from fsw.cobot.params import ALL
 from fsw.core.params import ParamStore
@@ -27,18 +27,19 @@ def test_proportional_per_axis():
 
 def test_integral_accumulates_and_is_limited():
     c = ctl(p=(0, 0, 0), i=(0.5, 0.5, 0.5), lim=(0.1, 0.2, 0.3))
+    fade = 1 - (1.0 / I_FADE_RATE) ** 2  # PX4's I-gain fade at a 1 rad/s error
     out = c.update((0, 0, 0), (1.0, -1.0, 1.0), DT, True)
-    assert out == pytest.approx((0.5 * DT, -0.5 * DT, 0.5 * DT))
+    assert out == pytest.approx((fade * 0.5 * DT, -fade * 0.5 * DT, fade * 0.5 * DT))
     for _ in range(9):
         out = c.update((0, 0, 0), (1.0, -1.0, 1.0), DT, True)
-    assert out == pytest.approx((10 * 0.5 * DT, -10 * 0.5 * DT, 10 * 0.5 * DT))
+    assert out == pytest.approx((10 * fade * 0.5 * DT, -10 * fade * 0.5 * DT, 10 * fade * 0.5 * DT))
     for _ in range(10_000):
         out = c.update((0, 0, 0), (1.0, -1.0, 1.0), DT, True)
     assert out == pytest.approx((0.1, -0.2, 0.3))
     assert c.integral == pytest.approx([0.1, -0.2, 0.3])
     # the opposite error unwinds it at once (no hidden windup beyond the limit)
     out = c.update((0, 0, 0), (-1.0, 1.0, -1.0), DT, True)
-    assert out == pytest.approx((0.1 - 0.5 * DT, -0.2 + 0.5 * DT, 0.3 - 0.5 * DT))
+    assert out == pytest.approx((0.1 - fade * 0.5 * DT, -0.2 + fade * 0.5 * DT, 0.3 - fade * 0.5 * DT))
 
 
 def test_integral_frozen_when_not_integrating():
@@ -83,3 +84,17 @@ def test_titan_step_response_sign():
     c = RateController(rate_gains(ParamStore(ALL)))
     out = c.update((0, 0, 0), (1.0, -1.0, 0.5), DT, True)
     assert out[0] > 0 and out[1] < 0 and out[2] > 0
+
+
+def test_integral_stops_growing_into_a_saturation():
+    c = ctl(p=(0, 0, 0), i=(0.5, 0.5, 0.5))
+    c.update((0, 0, 0), (1.0, -1.0, 1.0), DT, True, saturation=(1, -1, 0))
+    assert c.integral[0] == 0.0 and c.integral[1] == 0.0 and c.integral[2] > 0.0
+    c.update((0, 0, 0), (-1.0, 1.0, 1.0), DT, True, saturation=(1, -1, 0))  # unwinding is allowed
+    assert c.integral[0] < 0.0 and c.integral[1] > 0.0
+
+
+def test_integral_fades_out_with_a_huge_rate_error():
+    c = ctl(p=(0, 0, 0), i=(0.5, 0.5, 0.5))
+    c.update((0, 0, 0), (I_FADE_RATE, 0.0, 0.0), DT, True)
+    assert c.integral[0] == pytest.approx(0.0)

@@ -44,6 +44,12 @@ def test_takeoff_commanded_altitude(nav):
     assert nav.goal_z == pytest.approx(-10.0)
 
 
+def test_takeoff_commanded_below_the_minimum_is_raised(nav, params):
+    nav.takeoff_alt = 0.0  # AMSL, below home + MIS_TAKEOFF_ALT (PX4 raises it)
+    nav.enter(NavState.AUTO_TAKEOFF, vs(), HOME)
+    assert nav.goal_z == pytest.approx(-params["MIS_TAKEOFF_ALT"])
+
+
 def test_takeoff_ramp_climbs_at_tko_speed_and_finishes(nav, params):
     nav.enter(NavState.AUTO_TAKEOFF, vs(yaw=0.4), HOME)
     max_up = 0.0

@@ -7,8 +7,8 @@ import pytest
 
 from fsw.core.rotation import (
     IDENTITY, cross, dot, enu_flu_to_ned_frd, enu_to_ned, flu_to_frd, norm, normalize, q_conj,
-    q_from_axes, q_from_euler, q_from_two_vectors, q_mul, q_normalize, q_rotate, q_rotate_inv,
-    q_to_euler, wrap_pi,
+    q_from_axes, q_from_euler, q_from_two_vectors, q_integrate, q_mul, q_normalize, q_rotate, q_rotate_inv,
+    q_to_euler, q_yaw, wrap_pi,
 )
 
 
@@ -161,3 +161,31 @@ def test_q_from_axes_known():
     # body x along world y, body y along world -x: a yaw of +90 deg
     q = q_from_axes((0, 1, 0), (-1, 0, 0), (0, 0, 1))
     assert approx_q(q, (math.cos(math.pi / 4), 0, 0, math.sin(math.pi / 4)))
+
+
+def test_q_yaw_is_q_to_euler_yaw():
+    rng = random.Random(7)
+    for _ in range(200):
+        q = rand_q(rng)
+        assert q_yaw(q) == pytest.approx(q_to_euler(q)[2], abs=1e-12)
+
+
+def test_q_integrate_constant_body_rate():
+    # 1 s at 0.5 rad/s about a tilted body axis, in 250 steps: the exact rotation to 1e-5 rad
+    axis = normalize((1.0, -2.0, 0.5))
+    w = tuple(0.5 * a for a in axis)
+    q0 = q_from_euler(0.2, -0.1, 1.0)
+    q = q0
+    for _ in range(250):
+        q = q_integrate(q, w, 0.004)
+    s = math.sin(0.25)
+    exact = q_mul(q0, (math.cos(0.25), axis[0] * s, axis[1] * s, axis[2] * s))
+    assert approx_q(q, exact, 1e-5)
+    assert sum(c * c for c in q) == pytest.approx(1.0)
+
+
+def test_q_integrate_rates_are_body_rates():
+    # a body roll rate on a vehicle yawed 90 deg rolls it about its nose, not about world north
+    q = q_integrate(q_from_euler(0.0, 0.0, math.pi / 2), (0.1, 0.0, 0.0), 1.0)
+    r, p, y = q_to_euler(q)
+    assert (r, p, y) == pytest.approx((0.1, 0.0, math.pi / 2), abs=1e-3)

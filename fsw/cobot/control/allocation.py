@@ -35,7 +35,9 @@ def effectiveness(rotors: list[Rotor]) -> np.ndarray:
 
 
 class Mixer:
-    def __init__(self, rotors: list[Rotor]):
+    def __init__(self, rotors: list[Rotor], airmode: bool = False):
+        self.airmode = airmode
+        self.saturation = (0, 0, 0)  # per axis, of the last mix: the sign of a torque that was cut
         b = effectiveness(rotors)
         if abs(np.linalg.det(b)) < 1e-9:
             raise ValueError("rotor geometry gives a singular effectiveness matrix")
@@ -49,14 +51,22 @@ class Mixer:
     def mix(self, thrust: float, roll: float, pitch: float, yaw: float) -> list[float]:
         """Normalized thrust per rotor, each in [0, 1]."""
         n = self._n
+        rp_cut = False
         t = [thrust * self._thrust[i] + roll * self._roll[i] + pitch * self._pitch[i] for i in range(n)]
         lo, hi = min(t), max(t)
         if hi - lo > 1.0:  # not even the whole range holds the torque: scale it down
+            rp_cut = True
             k = 1.0 / (hi - lo)
             t = [thrust * self._thrust[i] + k * (ti - thrust * self._thrust[i]) for i, ti in enumerate(t)]
             lo, hi = min(t), max(t)
         if lo < 0.0:
-            t = [ti - lo for ti in t]
+            if self.airmode:
+                t = [ti - lo for ti in t]
+            else:  # scale roll and pitch down until the lowest rotor is at zero
+                base = [thrust * self._thrust[i] for i in range(n)]
+                k = min((b / (b - ti) for b, ti in zip(base, t) if ti < 0.0), default=1.0)
+                t = [b + k * (ti - b) for b, ti in zip(base, t)]
+                rp_cut = True
         elif hi > 1.0:
             t = [ti - (hi - 1.0) for ti in t]
         y = [yaw * self._yaw[i] for i in range(n)]
@@ -67,7 +77,12 @@ class Mixer:
             elif ti + yi < 0.0 and yi < 0:
                 k = min(k, -ti / yi)
         k = max(k, 0.0)
+        self.saturation = (_sign(roll) if rp_cut else 0, _sign(pitch) if rp_cut else 0, _sign(yaw) if k < 1.0 else 0)
         return [min(max(ti + k * yi, 0.0), 1.0) for ti, yi in zip(t, y)]
+
+
+def _sign(x: float) -> int:
+    return (x > 0) - (x < 0)
 
 
 def thrust_to_output(thrust: float) -> float:

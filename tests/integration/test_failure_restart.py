@@ -1,0 +1,78 @@
+"""Cobot 4: a MAVSDK motor-off injection ends in the configured outcome (flight termination), and
+parameters and the mission survive a restart of the Cobot process, which rejoins the swarm."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+import subprocess
+from pathlib import Path
+
+import pytest
+from mavsdk.asyncio.plugins.action import ActionAsync
+from mavsdk.asyncio.plugins.failure import FailureAsync, FailureType, FailureUnit
+from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
+from mavsdk.asyncio.plugins.param import ParamAsync
+from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+from tests.integration.ground import first, mavsdk_drone, pid_of_cobot, wait_text
+
+pytestmark = pytest.mark.integration
+
+SYSID = 4
+
+
+async def test_motor_off_terminates_when_configured(swarm):
+    async with mavsdk_drone(SYSID) as drone:
+        telemetry, action, param = TelemetryAsync(drone), ActionAsync(drone), ParamAsync(drone)
+        texts = []
+
+        async def watch():
+            async for t in telemetry.subscribe_status_text():
+                texts.append(t.text)
+
+        watcher = asyncio.ensure_future(watch())
+        try:
+            await param.set_param_int("SYS_FAILURE_EN", 1)
+            await param.set_param_int("COM_ACT_FAIL_ACT", 4)  # terminate on a motor failure
+            failure = FailureAsync(drone)  # it reads SYS_FAILURE_EN when it is created
+            await first(telemetry.subscribe_health(), lambda h: h.is_armable, 60)
+            await action.arm()
+            await action.takeoff()
+            await first(telemetry.subscribe_position(), lambda p: p.relative_altitude_m > 2.0, 60)
+            await failure.inject(FailureUnit.SYSTEM_MOTOR, FailureType.OFF, 1)
+            await first(telemetry.subscribe_position(), lambda p: p.relative_altitude_m < 0.4, 60)  # it falls
+            await asyncio.sleep(1.0)
+        finally:
+            watcher.cancel()
+        assert any(t.startswith("Injected: motor off") for t in texts), texts
+        assert "Flight termination active" in texts, texts
+        assert any("motor failure" in t for t in texts), texts
+
+
+async def test_params_and_mission_survive_a_restart(swarm):
+    run_dir: Path = swarm["run_dir"]
+    async with mavsdk_drone(SYSID) as drone:
+        param, mission, telemetry = ParamAsync(drone), MissionAsync(drone), TelemetryAsync(drone)
+        await param.set_param_float("MPC_XY_CRUISE", 1.4)
+        home = await first(telemetry.subscribe_home(), lambda h: True, 10)
+        plan = MissionPlan([MissionItem(latitude_deg=home.latitude_deg + 2e-5, longitude_deg=home.longitude_deg,
+                                        relative_altitude_m=4.0, is_fly_through=True)])
+        await mission.upload_mission(plan)
+    pid = pid_of_cobot(swarm["children"], SYSID)
+    cmdline = [a.decode() for a in Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0") if a]
+    os.kill(pid, signal.SIGTERM)
+    wait_text(run_dir / "launcher.out", f"cobot-{SYSID} exited with status 0", 15)
+    with open(run_dir / "logs" / f"cobot-{SYSID}.restarted.out", "wb") as out:
+        proc = subprocess.Popen(cmdline, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    swarm["extra"].append(proc)  # it stays in the swarm; the session's teardown stops it
+    async with mavsdk_drone(SYSID) as drone:
+        param, mission, telemetry = ParamAsync(drone), MissionAsync(drone), TelemetryAsync(drone)
+        assert await param.get_param_float("MPC_XY_CRUISE") == pytest.approx(1.4)
+        assert await param.get_param_int("SYS_FAILURE_EN") == 1
+        assert await param.get_param_int("COM_ACT_FAIL_ACT") == 4
+        items = (await mission.download_mission()).mission_items
+        assert len(items) == 1 and items[0].relative_altitude_m == pytest.approx(4.0)
+        # a fresh process: the termination is gone and the Cobot is armable again
+        await first(telemetry.subscribe_health(), lambda h: h.is_armable, 60)
