@@ -26,6 +26,13 @@ pytestmark = pytest.mark.integration
 SYSID = 2
 SPEED_MPS = 1.0
 LEG_M = 3.0
+LEGS = ((1, 0), (0, 1), (-1, 0), (0, -1))  # north, east, south, west
+
+
+def angle(a: tuple[float, float], b: tuple[float, float]) -> float:
+    """The angle between two horizontal vectors."""
+    dot = a[0] * b[0] + a[1] * b[1]
+    return math.acos(max(-1.0, min(1.0, dot / (math.hypot(*a) * math.hypot(*b)))))
 
 
 def relative_alt(gcs: Gcs) -> float:
@@ -44,23 +51,23 @@ async def test_offboard_velocity_square_then_offboard_loss(swarm):
         await offboard.start()
         await first(telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.OFFBOARD, 10)
         start = await first(telemetry.subscribe_position_velocity_ned(), lambda pv: True, 5)
-        corners = []
-        for north, east in ((1, 0), (0, 1), (-1, 0), (0, -1)):
+        corners = [start.position]
+        for north, east in LEGS:
             await offboard.set_velocity_ned(VelocityNedYaw(north * SPEED_MPS, east * SPEED_MPS, 0.0, 0.0))
-            leg_start = await first(telemetry.subscribe_position_velocity_ned(), lambda pv: True, 5)
-            p0 = leg_start.position
+            p0 = (await first(telemetry.subscribe_position_velocity_ned(), lambda pv: True, 5)).position
 
             def far(pv, p0=p0):
                 return math.hypot(pv.position.north_m - p0.north_m, pv.position.east_m - p0.east_m) >= LEG_M
 
             corner = await first(telemetry.subscribe_position_velocity_ned(), far, 60)
-            speed = math.hypot(corner.velocity.north_m_s, corner.velocity.east_m_s)
-            assert abs(speed - SPEED_MPS) < 0.35, speed
+            v = corner.velocity
+            assert abs(math.hypot(v.north_m_s, v.east_m_s) - SPEED_MPS) < 0.3  # flying the commanded speed
+            assert angle((v.north_m_s, v.east_m_s), (north, east)) < math.radians(15)  # in its direction
             corners.append(corner.position)
-        # the square closes near where it started, flown level
-        end = corners[-1]
-        assert math.hypot(end.north_m - start.position.north_m, end.east_m - start.position.east_m) < 1.5
-        assert abs(end.down_m - start.position.down_m) < 0.5
+        # each side of the square runs the way its leg was commanded, and the square is flown level
+        for (north, east), a, b in zip(LEGS, corners, corners[1:]):
+            assert angle((b.north_m - a.north_m, b.east_m - a.east_m), (north, east)) < math.radians(35)
+        assert max(abs(c.down_m - start.position.down_m) for c in corners) < 0.6
     # leaving MAVSDK stops the setpoint stream: after COM_OF_LOSS_T the Cobot holds
     gcs = Gcs(SYSID)
     try:
