@@ -119,6 +119,7 @@ ACTION_FALLBACK: dict[Action, Action] = {
     Action.HOLD: Action.LAND,
     Action.RTL: Action.LAND,
     Action.LAND: Action.DESCEND,
+    Action.DESCEND: Action.TERMINATE,  # not even an attitude: PX4's framework terminates
 }
 MANUAL_FALLBACKS = (Action.FALLBACK_POSCTL, Action.FALLBACK_ALTCTL, Action.FALLBACK_STAB)
 
@@ -190,7 +191,7 @@ class Failsafe:
             elif latched.option.action == action and action > Action.WARN:
                 causes.append(latched.cause)
         if action in ACTION_STATES:
-            action, state = self._runnable(action, can_run)
+            action, state = self._runnable(action, can_run, intended)
         elif action in (Action.DISARM, Action.TERMINATE):
             state = intended  # the commander disarms or cuts the motors; the mode stays
         if not armed:
@@ -273,10 +274,10 @@ class Failsafe:
         return action, state
 
     @staticmethod
-    def _runnable(action: Action, can_run: Callable[[NavState], bool]) -> tuple[Action, NavState]:
+    def _runnable(action: Action, can_run: Callable[[NavState], bool], intended: NavState) -> tuple[Action, NavState]:
         while action in ACTION_FALLBACK and not can_run(ACTION_STATES[action]):
             action = ACTION_FALLBACK[action]
-        return action, ACTION_STATES[action]
+        return action, ACTION_STATES.get(action, intended)
 
     def _drop(self, which: Callable[[_Latched], bool]) -> None:
         for cause in [c for c, l in self._latched.items() if which(l)]:

@@ -12,10 +12,10 @@ import os
 import signal
 import subprocess
 import sys
-import time
-from pathlib import Path
 
 import pytest
+
+from tests.integration.ground import wait_text
 
 LOW_BATTERY_SYSID = 3
 COBOTS = 4
@@ -25,15 +25,6 @@ SPEED = "3"
 def _children_of(pid: int) -> list[int]:
     out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True).stdout
     return [int(x) for x in out.split()]
-
-
-def _wait_for_status(log: Path, needle: str, timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if log.exists() and needle in log.read_text(errors="replace"):
-            return
-        time.sleep(0.2)
-    raise TimeoutError(f"{needle!r} not seen in {log} within {timeout} s:\n{log.read_text(errors='replace')[-3000:]}")
 
 
 @pytest.fixture(scope="session")
@@ -48,7 +39,7 @@ def swarm(tmp_path_factory):
     extra: list[subprocess.Popen] = []  # processes a test restarted by hand, outside the launcher
     try:
         # the status table shows every cobot in the barrier once the sim reports all members
-        _wait_for_status(out, f"lockstep      {COBOTS}", 60)
+        wait_text(out, f"lockstep      {COBOTS}", 60)
         children = _children_of(proc.pid)
         yield {"proc": proc, "run_dir": run_dir, "children": children, "extra": extra}
     finally:

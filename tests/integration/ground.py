@@ -199,9 +199,11 @@ def pid_of_cobot(children: list[int], sysid: int) -> int:
 
 
 def wait_text(path: Path, needle: str, timeout: float) -> None:
+    """Wait until a log file contains `needle`; the error shows the end of the file."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if path.exists() and needle in path.read_text(errors="replace"):
             return
         time.sleep(0.1)
-    raise AssertionError(f"{needle!r} not in {path}")
+    tail = path.read_text(errors="replace")[-3000:] if path.exists() else "(no file)"
+    raise AssertionError(f"{needle!r} not in {path} within {timeout} s:\n{tail}")

@@ -237,3 +237,8 @@ def test_most_severe_action_wins(params, fs):
     d = fs.update(T0, healthy(gcs_connection_lost=True, battery_warning=3), True, NavState.AUTO_MISSION, runs_all)
     assert d.action is Action.LAND
     assert fs.active() == ["Critical battery: LAND", "data link lost: HOLD"]
+
+
+def test_without_an_attitude_even_descend_cannot_run_so_it_terminates(fs):
+    d = fs.update(T0, healthy(), True, NavState.AUTO_LOITER, lambda m: False)
+    assert d.action is Action.TERMINATE

@@ -1,7 +1,7 @@
 """Closed-loop flight with Titan parameters: the flight software flying the pybullet Cobot.
 
 Uses tests/closed_loop.py (real SimVehicle + FlightSoftware in one process, lockstep on
-simulation time). Deterministic: sensor noise is seeded and the estimator uses ground truth.
+simulation time). Deterministic: sensor noise is seeded; the estimator flies on the noisy sensors.
 """
 
 import math

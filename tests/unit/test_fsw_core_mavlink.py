@@ -1,6 +1,5 @@
 """MAVLink codec: datagram parsing, PX4 bytewise parameter encoding, custom_mode words."""
 
-import math
 import random
 import struct
 

@@ -1,6 +1,5 @@
 """HIL contract: sensor step and actuator frames round trip within wire quantization."""
 
-import math
 
 import pytest
 

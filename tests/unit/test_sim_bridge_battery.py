@@ -1,6 +1,5 @@
 """Simulated Li-ion pack: OCV curve, current from power, coulomb counting, empty pack."""
 
-import math
 
 import pytest
 
