@@ -86,6 +86,7 @@ class FailureInjector:
         self._failures: dict[tuple[int, int], int] = {}  # (unit, instance) -> failure type
         self._last: dict[tuple[int, int], object] = {}  # last healthy value, what STUCK repeats
         self._samples: dict[tuple[int, int], int] = {}  # samples seen since SLOW began
+        self._healthy: SensorStep | None = None  # the last step seen while nothing had failed
 
     # --- command ---------------------------------------------------------------------------
     def command(self, unit: float, type: float, instance: float) -> Answer:
@@ -111,6 +112,9 @@ class FailureInjector:
         return Answer(RESULT_ACCEPTED, f"Injected: {unit_name} {type_name}, {which}")
 
     def _set(self, key: tuple[int, int], kind: int) -> None:
+        if self._healthy is not None:  # record the last healthy sample: what STUCK repeats
+            self._apply(self._healthy)
+            self._healthy = None
         if kind == OK:
             self._failures.pop(key, None)
         else:
@@ -133,7 +137,14 @@ class FailureInjector:
 
     # --- apply -----------------------------------------------------------------------------
     def apply_sensors(self, step: SensorStep) -> SensorStep:
-        """The step as the failed sensors deliver it: a new SensorStep, the input untouched."""
+        """The step as the failed sensors deliver it: a new SensorStep, the input untouched (the
+        same object while nothing has failed, which costs nothing at 250 Hz)."""
+        if not self._failures:
+            self._healthy = step
+            return step
+        return self._apply(step)
+
+    def _apply(self, step: SensorStep) -> SensorStep:
         imu = step.imu
         baro = None if imu.abs_pressure_hpa is None else (imu.abs_pressure_hpa, imu.pressure_alt)
         pressure, pressure_alt = self._sensor(BARO, baro) or (None, None)

@@ -38,6 +38,7 @@ from fsw.core.rotation import q_rotate
 from hil.contract import SensorStep
 
 POSITION_DIVIDER = 5  # position control at a fifth of the HIL rate (50 Hz at 250 Hz)
+COMMANDER_DIVIDER = 5  # commander and failsafes at 50 Hz too (requests between steps refresh at once)
 MOTORS = 4
 LIFTOFF_CLIMB_MPS = 0.1  # a landed vehicle's setpoint must ask for at least this climb to spin up
 CENTRED = Sticks()
@@ -192,8 +193,9 @@ class FlightSoftware:
             self.set_home(state)
 
         cmd = self.commander
-        self._update_conditions(now, state)
-        cmd.update(now)
+        if self.steps % COMMANDER_DIVIDER == 0 or self.steps == 1:
+            self._update_conditions(now, state)
+            cmd.update(now)
         armed = cmd.armed and not cmd.terminated
         if cmd.armed and not self._was_armed:
             self.set_home(state)  # PX4 sets home where it arms

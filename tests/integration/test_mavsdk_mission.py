@@ -5,11 +5,17 @@ from __future__ import annotations
 
 import asyncio
 import math
+import os
+import subprocess
+import sys
 
 import pytest
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
 from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState, TelemetryAsync
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
 
 from fsw.core.geo import TITAN_RADIUS_M
 from fsw.core.tlog import read_tlog
@@ -90,3 +96,20 @@ async def test_six_waypoint_mission(swarm):
     counts = [m.count for m in sent if m.get_type() == "MISSION_COUNT"]  # the download's count
     reached = [m.seq for m in sent if m.get_type() == "MISSION_ITEM_REACHED"]
     assert counts and reached == list(range(counts[-1])), reached
+
+
+def test_the_flight_log_reads_in_pymavlink_and_plots(swarm, tmp_path):
+    """The Cobot's .tlog of the mission above, as a user reads it: pymavlink and `shapeshifter plot`."""
+    tlog = swarm["run_dir"] / "logs" / f"cobot-{SYSID}.tlog"
+    log = mavutil.mavlink_connection(str(tlog))
+    types = set()
+    while (msg := log.recv_match()) is not None:
+        types.add(msg.get_type())
+    assert {"HEARTBEAT", "ATTITUDE", "GLOBAL_POSITION_INT", "MISSION_ITEM_REACHED", "HIL_STATE_QUATERNION",
+            "POSITION_TARGET_LOCAL_NED", "BATTERY_STATUS"} <= types
+    out = subprocess.run([sys.executable, "-m", "fsw.cli", "plot", str(swarm["run_dir"]), "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    for kind in ("trajectory", "attitude", "battery", "modes"):
+        png = tmp_path / f"cobot-{SYSID}-{kind}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -11,6 +11,7 @@ from fsw.cobot.mission import MissionItem
 from fsw.cobot.offboard import ACC_IGNORE, POS_IGNORE, YAW_IGNORE
 from fsw.cobot.topics import NavState
 from fsw.core.geo import GeoOrigin
+from fsw.core.rotation import q_to_euler
 from fsw.core.mavlink import mav
 from tests.closed_loop import ClosedLoop
 
@@ -180,3 +181,35 @@ def test_motor_off_is_detected_and_terminates_when_configured(cl):
     cl.run(8.0)
     assert fsw.controls == [0.0] * 4
     assert cl.altitude < 0.3  # it fell
+
+
+def fly_sticks(cl, sticks, seconds):
+    for _ in range(int(seconds / 0.05)):
+        cl.fsw.manual.update(sticks, cl.time_usec)
+        cl.run(0.05)
+
+
+def test_stabilized_takes_off_on_throttle_and_stays_level(cl):
+    fsw = cl.fsw
+    fsw.manual.update(Sticks(throttle=0.0), cl.time_usec)
+    arm(cl, NavState.STABILIZED)
+    fly_sticks(cl, Sticks(throttle=0.0), 1.0)
+    assert fsw.land_detector.landed  # idle throttle: it stays down
+    fly_sticks(cl, Sticks(throttle=0.6), 3.0)
+    assert cl.altitude > 0.5
+    roll, pitch, _ = q_to_euler(fsw.state.latest.q)
+    assert abs(roll) < 0.05 and abs(pitch) < 0.05
+    fly_sticks(cl, Sticks(throttle=0.6, roll=0.5), 1.0)  # half stick: half of MPC_MAN_TILT_MAX
+    roll, _, _ = q_to_euler(fsw.state.latest.q)
+    assert roll == pytest.approx(0.5 * math.radians(fsw.p["MPC_MAN_TILT_MAX"]), abs=0.08)
+
+
+def test_acro_holds_rates_from_the_sticks(cl):
+    fsw = cl.fsw
+    fsw.manual.update(Sticks(throttle=0.0), cl.time_usec)
+    arm(cl, NavState.ACRO)
+    fly_sticks(cl, Sticks(throttle=0.6), 3.0)
+    assert cl.altitude > 0.5
+    fly_sticks(cl, Sticks(throttle=0.6, yaw=0.5), 1.0)
+    yaw_rate = fsw.state.latest.rates[2]
+    assert yaw_rate == pytest.approx(0.5 * math.radians(fsw.p["MC_ACRO_Y_MAX"]), rel=0.2)
