@@ -13,14 +13,17 @@ from fsw.core.keys import DEFAULT_SWARM
 from fsw.core.transport import DEFAULT_ENDPOINT
 
 
-def _cobot_count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if not 1 <= value <= 199:
-        raise argparse.ArgumentTypeError(f"{value} cobots: use 1..199")
-    return value
+def _cobot_count(limit: int):
+    """An argparse type: a number of Cobots in 1..limit."""
+    def count(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not 1 <= value <= limit:
+            raise argparse.ArgumentTypeError(f"{value} cobots: use 1..{limit}")
+        return value
+    return count
 
 
 def _run_folder(text: str) -> Path:
@@ -34,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="shapeshifter", description="Shapeshifter flight-software emulator: a Titan Cobot swarm that ground-control programs fly like PX4 SITL.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     launch = sub.add_parser("launch", help="start a swarm: Zenoh router, sim, homebase and N cobots", description="Start a swarm and show its live status until Ctrl-C or --duration.")
-    launch.add_argument("--cobots", type=_cobot_count, default=3, help="number of Cobots (default %(default)s)")
+    launch.add_argument("--cobots", type=_cobot_count(199), default=3, help="number of Cobots (default %(default)s)")
     launch.add_argument("--speed", type=non_negative_float, default=1.0, help="simulation speed: 1 real time (default), 0 as fast as possible")
     launch.add_argument("--duration", type=positive_float, default=None, help="stop cleanly after this many simulation seconds (exit status 0)")
     launch.add_argument("--run-dir", default=None, help="folder for logs and state (default: a new folder under runs/)")
@@ -45,6 +48,13 @@ def build_parser() -> argparse.ArgumentParser:
     plot = sub.add_parser("plot", help="plot the telemetry logs (logs/cobot-K.tlog) of a run", description="Write PNG plots of every Cobot's telemetry log in a run folder: trajectory, attitude, battery, modes.")
     plot.add_argument("run_dir", metavar="RUN_DIR", type=_run_folder, help="the run folder of a launch")
     plot.add_argument("--out", metavar="DIR", type=Path, default=None, help="folder for the PNG files (default RUN_DIR/plots)")
+    demo = sub.add_parser("demo", help="launch a swarm, fly a short MAVSDK mission with cobot 1, print what happened", description="Launch a swarm as `launch` does, fly a five-stop MAVSDK mission with Cobot 1 (UDP 14540), print a timeline and a summary, and stop the swarm. Exit status 0 if the mission was flown, 1 if not (or after --timeout), 130 on Ctrl-C.")
+    demo.add_argument("--cobots", type=_cobot_count(6), default=3, help="number of Cobots, 1..6 (default %(default)s)")
+    demo.add_argument("--speed", type=non_negative_float, default=3.0, help="simulation speed (default %(default)g), 0 as fast as possible")
+    demo.add_argument("--run-dir", default=None, help="folder for logs and state (default: a new folder under runs/)")
+    demo.add_argument("--swarm", default=DEFAULT_SWARM, help="swarm name, the Zenoh key prefix ss/<swarm> (default %(default)s)")
+    demo.add_argument("--router", default=DEFAULT_ENDPOINT, help="Zenoh endpoint of the swarm's router (default %(default)s)")
+    demo.add_argument("--timeout", type=positive_float, default=300.0, help="give up after this many wall seconds (default %(default)g)")
     return parser
 
 
@@ -53,6 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command == "plot":
         return _plot(args)
+    if args.command == "demo":
+        return _demo(parser, args)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s launcher %(levelname)s %(message)s")
     if args.command == "launch":
         from fsw.launcher import Launcher, default_run_dir
@@ -73,6 +85,15 @@ def main(argv: list[str] | None = None) -> int:
                             table=sys.stdout.isatty() and not args.no_table)
         return asyncio.run(launcher.run())
     return 2
+
+
+def _demo(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """`shapeshifter demo`: MAVSDK and the flight code are imported only when it runs."""
+    from fsw.demo import run
+    from fsw.launcher import default_run_dir
+
+    keys = keys_from(parser, args)
+    return run(args, Path(args.run_dir) if args.run_dir else default_run_dir(keys.swarm))
 
 
 def _plot(args: argparse.Namespace) -> int:

@@ -370,6 +370,36 @@ enums["SS_NODE_KIND"][2] = EnumEntry("SS_NODE_KIND_HOMEBASE", """The Home-base l
 SS_NODE_KIND_ENUM_END = 3
 enums["SS_NODE_KIND"][3] = EnumEntry("SS_NODE_KIND_ENUM_END", """""")
 
+# SS_RADIO_ENV
+enums["SS_RADIO_ENV"] = Enum()
+enums["SS_RADIO_ENV"].bitmask = False
+SS_RADIO_ENV_OPEN = 0
+enums["SS_RADIO_ENV"][0] = EnumEntry("SS_RADIO_ENV_OPEN", """Open surface: both ends outside any cave.""")
+SS_RADIO_ENV_CAVE = 1
+enums["SS_RADIO_ENV"][1] = EnumEntry("SS_RADIO_ENV_CAVE", """At least one end inside a cave or lava tube.""")
+SS_RADIO_ENV_ENUM_END = 2
+enums["SS_RADIO_ENV"][2] = EnumEntry("SS_RADIO_ENV_ENUM_END", """""")
+
+# SS_FAULT_KIND
+enums["SS_FAULT_KIND"] = Enum()
+enums["SS_FAULT_KIND"].bitmask = False
+SS_FAULT_LOSS = 1
+enums["SS_FAULT_KIND"][1] = EnumEntry("SS_FAULT_LOSS", """Frame loss: value1 percent (0..100).""")
+SS_FAULT_LATENCY = 2
+enums["SS_FAULT_KIND"][2] = EnumEntry("SS_FAULT_LATENCY", """Added latency: value1 ms, value2 jitter ms (uniform +-).""")
+SS_FAULT_BANDWIDTH = 3
+enums["SS_FAULT_KIND"][3] = EnumEntry("SS_FAULT_BANDWIDTH", """Bandwidth cap: value1 bit/s.""")
+SS_FAULT_PARTITION = 4
+enums["SS_FAULT_KIND"][4] = EnumEntry("SS_FAULT_PARTITION", """Partition: node_a is in group value1; links between nodes of different groups are cut (nodes without a group are in group 0).""")
+SS_FAULT_BLACKOUT = 5
+enums["SS_FAULT_KIND"][5] = EnumEntry("SS_FAULT_BLACKOUT", """Blackout: node_a neither sends nor receives.""")
+SS_FAULT_CORRUPTION = 6
+enums["SS_FAULT_KIND"][6] = EnumEntry("SS_FAULT_CORRUPTION", """Bit errors: value1 probability per bit (the MAVLink CRC must catch them).""")
+SS_FAULT_DUPLICATION = 7
+enums["SS_FAULT_KIND"][7] = EnumEntry("SS_FAULT_DUPLICATION", """Duplication: value1 percent of frames delivered twice.""")
+SS_FAULT_KIND_ENUM_END = 8
+enums["SS_FAULT_KIND"][8] = EnumEntry("SS_FAULT_KIND_ENUM_END", """""")
+
 # HL_FAILURE_FLAG
 enums["HL_FAILURE_FLAG"] = Enum()
 enums["HL_FAILURE_FLAG"].bitmask = True
@@ -6329,6 +6359,9 @@ enums["MAV_COMPONENT"][251] = EnumEntry("MAV_COMPONENT_ENUM_END", """""")
 MAVLINK_MSG_ID_BAD_DATA = -1
 MAVLINK_MSG_ID_UNKNOWN = -2
 MAVLINK_MSG_ID_SS_NODE_STATUS = 53000
+MAVLINK_MSG_ID_SS_RADIO_LINK = 53001
+MAVLINK_MSG_ID_SS_LINK_FAULT = 53002
+MAVLINK_MSG_ID_SS_LINK_STATS = 53003
 MAVLINK_MSG_ID_SYS_STATUS = 1
 MAVLINK_MSG_ID_SYSTEM_TIME = 2
 MAVLINK_MSG_ID_PING = 4
@@ -6586,6 +6619,149 @@ class MAVLink_ss_node_status_message(MAVLink_message):
 # Define name on the class for backwards compatibility (it is now msgname).
 # Done with setattr to hide the class variable from mypy.
 setattr(MAVLink_ss_node_status_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_radio_link_message(MAVLink_message):
+    """
+    One entry of the radio propagation table the simulator publishes
+    on sim/links a few times per second: what the physics allows
+    between two radio nodes. Radio nodes are numbered by MAVLink
+    system id (Cobot K is K, the homebase 200). A pair missing from
+    the table cannot hear each other.
+    """
+
+    id = MAVLINK_MSG_ID_SS_RADIO_LINK
+    msgname = "SS_RADIO_LINK"
+    fieldnames = ["time_usec", "node_a", "node_b", "los", "environment", "distance", "range", "loss", "bandwidth"]
+    ordered_fieldnames = ["time_usec", "distance", "range", "loss", "bandwidth", "node_a", "node_b", "los", "environment"]
+    fieldtypes = ["uint64_t", "uint8_t", "uint8_t", "uint8_t", "uint8_t", "float", "float", "float", "uint32_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {"environment": "SS_RADIO_ENV"}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "distance": "m", "range": "m", "bandwidth": "bits/s"}
+    native_format = bytearray(b"<QfffIBBBB")
+    orders = [0, 5, 6, 7, 8, 1, 2, 3, 4]
+    lengths = [1, 1, 1, 1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 0]
+    crc_extra = 131
+    unpacker = struct.Struct("<QfffIBBBB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, node_a: int, node_b: int, los: int, environment: int, distance: float, range: float, loss: float, bandwidth: int):
+        MAVLink_message.__init__(self, MAVLink_ss_radio_link_message.id, MAVLink_ss_radio_link_message.msgname)
+        self._fieldnames = MAVLink_ss_radio_link_message.fieldnames
+        self._instance_field = MAVLink_ss_radio_link_message.instance_field
+        self._instance_offset = MAVLink_ss_radio_link_message.instance_offset
+        self.time_usec = time_usec
+        self.node_a = node_a
+        self.node_b = node_b
+        self.los = los
+        self.environment = environment
+        self.distance = distance
+        self.range = range
+        self.loss = loss
+        self.bandwidth = bandwidth
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.distance, self.range, self.loss, self.bandwidth, self.node_a, self.node_b, self.los, self.environment), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_radio_link_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_link_fault_message(MAVLink_message):
+    """
+    One active injected fault. The fault table on ctl/faults is the
+    set of these frames in one put; an empty put clears every fault.
+    """
+
+    id = MAVLINK_MSG_ID_SS_LINK_FAULT
+    msgname = "SS_LINK_FAULT"
+    fieldnames = ["fault_id", "kind", "node_a", "node_b", "value1", "value2", "until_usec"]
+    ordered_fieldnames = ["until_usec", "value1", "value2", "fault_id", "kind", "node_a", "node_b"]
+    fieldtypes = ["uint16_t", "uint8_t", "uint8_t", "uint8_t", "float", "float", "uint64_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {"kind": "SS_FAULT_KIND"}
+    fieldunits_by_name: Dict[str, str] = {"until_usec": "us"}
+    native_format = bytearray(b"<QffHBBB")
+    orders = [3, 4, 5, 6, 1, 2, 0]
+    lengths = [1, 1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0]
+    crc_extra = 94
+    unpacker = struct.Struct("<QffHBBB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, fault_id: int, kind: int, node_a: int, node_b: int, value1: float, value2: float, until_usec: int):
+        MAVLink_message.__init__(self, MAVLink_ss_link_fault_message.id, MAVLink_ss_link_fault_message.msgname)
+        self._fieldnames = MAVLink_ss_link_fault_message.fieldnames
+        self._instance_field = MAVLink_ss_link_fault_message.instance_field
+        self._instance_offset = MAVLink_ss_link_fault_message.instance_offset
+        self.fault_id = fault_id
+        self.kind = kind
+        self.node_a = node_a
+        self.node_b = node_b
+        self.value1 = value1
+        self.value2 = value2
+        self.until_usec = until_usec
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.until_usec, self.value1, self.value2, self.fault_id, self.kind, self.node_a, self.node_b), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_link_fault_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_link_stats_message(MAVLink_message):
+    """
+    Statistics of one radio link as seen by one node, published with
+    the node's status.
+    """
+
+    id = MAVLINK_MSG_ID_SS_LINK_STATS
+    msgname = "SS_LINK_STATS"
+    fieldnames = ["time_usec", "node", "peer", "sent", "delivered", "lost", "queued", "queue_dropped", "tx_rate", "rx_rate"]
+    ordered_fieldnames = ["time_usec", "sent", "delivered", "lost", "queue_dropped", "tx_rate", "rx_rate", "queued", "node", "peer"]
+    fieldtypes = ["uint64_t", "uint8_t", "uint8_t", "uint32_t", "uint32_t", "uint32_t", "uint16_t", "uint32_t", "float", "float"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "tx_rate": "bytes/s", "rx_rate": "bytes/s"}
+    native_format = bytearray(b"<QIIIIffHBB")
+    orders = [0, 8, 9, 1, 2, 3, 7, 4, 5, 6]
+    lengths = [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
+    crc_extra = 27
+    unpacker = struct.Struct("<QIIIIffHBB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, node: int, peer: int, sent: int, delivered: int, lost: int, queued: int, queue_dropped: int, tx_rate: float, rx_rate: float):
+        MAVLink_message.__init__(self, MAVLink_ss_link_stats_message.id, MAVLink_ss_link_stats_message.msgname)
+        self._fieldnames = MAVLink_ss_link_stats_message.fieldnames
+        self._instance_field = MAVLink_ss_link_stats_message.instance_field
+        self._instance_offset = MAVLink_ss_link_stats_message.instance_offset
+        self.time_usec = time_usec
+        self.node = node
+        self.peer = peer
+        self.sent = sent
+        self.delivered = delivered
+        self.lost = lost
+        self.queued = queued
+        self.queue_dropped = queue_dropped
+        self.tx_rate = tx_rate
+        self.rx_rate = rx_rate
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.sent, self.delivered, self.lost, self.queue_dropped, self.tx_rate, self.rx_rate, self.queued, self.node, self.peer), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_link_stats_message, "name", mavlink_msg_deprecated_name_property())
 
 
 class MAVLink_sys_status_message(MAVLink_message):
@@ -16662,6 +16838,9 @@ setattr(MAVLink_heartbeat_message, "name", mavlink_msg_deprecated_name_property(
 
 mavlink_map: Dict[int, Type[MAVLink_message]] = {
     MAVLINK_MSG_ID_SS_NODE_STATUS: MAVLink_ss_node_status_message,
+    MAVLINK_MSG_ID_SS_RADIO_LINK: MAVLink_ss_radio_link_message,
+    MAVLINK_MSG_ID_SS_LINK_FAULT: MAVLink_ss_link_fault_message,
+    MAVLINK_MSG_ID_SS_LINK_STATS: MAVLink_ss_link_stats_message,
     MAVLINK_MSG_ID_SYS_STATUS: MAVLink_sys_status_message,
     MAVLINK_MSG_ID_SYSTEM_TIME: MAVLink_system_time_message,
     MAVLINK_MSG_ID_PING: MAVLink_ping_message,
@@ -17303,6 +17482,118 @@ class MAVLink(object):
 
         """
         self.send(self.ss_node_status_encode(time_usec, kind, sysid, armed, custom_mode, altitude, battery_remaining, members, dropped), force_mavlink1=force_mavlink1)
+
+    def ss_radio_link_encode(self, time_usec: int, node_a: int, node_b: int, los: int, environment: int, distance: float, range: float, loss: float, bandwidth: int) -> MAVLink_ss_radio_link_message:
+        """
+        One entry of the radio propagation table the simulator publishes on
+        sim/links a few times per second: what the physics allows
+        between two radio nodes. Radio nodes are numbered by MAVLink
+        system id (Cobot K is K, the homebase 200). A pair missing
+        from the table cannot hear each other.
+
+        time_usec                 : Simulation time of the table. [us] (type:uint64_t)
+        node_a                    : Radio node (system id) at one end. (type:uint8_t)
+        node_b                    : Radio node (system id) at the other end. (type:uint8_t)
+        los                       : 1 when the line of sight between the ends is clear of terrain and cave walls. (type:uint8_t)
+        environment               : Propagation environment of the link. (type:uint8_t, values:SS_RADIO_ENV)
+        distance                  : Distance between the ends. [m] (type:float)
+        range                     : Range of the link in its environment (and line-of-sight state). [m] (type:float)
+        loss                      : Probability that a frame is lost, 0..1 (grows toward the edge of range). (type:float)
+        bandwidth                 : Bandwidth of the link. [bits/s] (type:uint32_t)
+
+        """
+        return MAVLink_ss_radio_link_message(time_usec, node_a, node_b, los, environment, distance, range, loss, bandwidth)
+
+    def ss_radio_link_send(self, time_usec: int, node_a: int, node_b: int, los: int, environment: int, distance: float, range: float, loss: float, bandwidth: int, force_mavlink1: bool = False) -> None:
+        """
+        One entry of the radio propagation table the simulator publishes on
+        sim/links a few times per second: what the physics allows
+        between two radio nodes. Radio nodes are numbered by MAVLink
+        system id (Cobot K is K, the homebase 200). A pair missing
+        from the table cannot hear each other.
+
+        time_usec                 : Simulation time of the table. [us] (type:uint64_t)
+        node_a                    : Radio node (system id) at one end. (type:uint8_t)
+        node_b                    : Radio node (system id) at the other end. (type:uint8_t)
+        los                       : 1 when the line of sight between the ends is clear of terrain and cave walls. (type:uint8_t)
+        environment               : Propagation environment of the link. (type:uint8_t, values:SS_RADIO_ENV)
+        distance                  : Distance between the ends. [m] (type:float)
+        range                     : Range of the link in its environment (and line-of-sight state). [m] (type:float)
+        loss                      : Probability that a frame is lost, 0..1 (grows toward the edge of range). (type:float)
+        bandwidth                 : Bandwidth of the link. [bits/s] (type:uint32_t)
+
+        """
+        self.send(self.ss_radio_link_encode(time_usec, node_a, node_b, los, environment, distance, range, loss, bandwidth), force_mavlink1=force_mavlink1)
+
+    def ss_link_fault_encode(self, fault_id: int, kind: int, node_a: int, node_b: int, value1: float, value2: float, until_usec: int) -> MAVLink_ss_link_fault_message:
+        """
+        One active injected fault. The fault table on ctl/faults is the set of
+        these frames in one put; an empty put clears every fault.
+
+        fault_id                  : Identifier of the fault within the table. (type:uint16_t)
+        kind                      : Kind of fault. (type:uint8_t, values:SS_FAULT_KIND)
+        node_a                    : Radio node it applies to (0: every node). (type:uint8_t)
+        node_b                    : With node_a, the one link node_a-node_b (0: every link of node_a). (type:uint8_t)
+        value1                    : First value (see SS_FAULT_KIND). (type:float)
+        value2                    : Second value (see SS_FAULT_KIND). (type:float)
+        until_usec                : Simulation time at which the fault ends (0: until cleared). [us] (type:uint64_t)
+
+        """
+        return MAVLink_ss_link_fault_message(fault_id, kind, node_a, node_b, value1, value2, until_usec)
+
+    def ss_link_fault_send(self, fault_id: int, kind: int, node_a: int, node_b: int, value1: float, value2: float, until_usec: int, force_mavlink1: bool = False) -> None:
+        """
+        One active injected fault. The fault table on ctl/faults is the set of
+        these frames in one put; an empty put clears every fault.
+
+        fault_id                  : Identifier of the fault within the table. (type:uint16_t)
+        kind                      : Kind of fault. (type:uint8_t, values:SS_FAULT_KIND)
+        node_a                    : Radio node it applies to (0: every node). (type:uint8_t)
+        node_b                    : With node_a, the one link node_a-node_b (0: every link of node_a). (type:uint8_t)
+        value1                    : First value (see SS_FAULT_KIND). (type:float)
+        value2                    : Second value (see SS_FAULT_KIND). (type:float)
+        until_usec                : Simulation time at which the fault ends (0: until cleared). [us] (type:uint64_t)
+
+        """
+        self.send(self.ss_link_fault_encode(fault_id, kind, node_a, node_b, value1, value2, until_usec), force_mavlink1=force_mavlink1)
+
+    def ss_link_stats_encode(self, time_usec: int, node: int, peer: int, sent: int, delivered: int, lost: int, queued: int, queue_dropped: int, tx_rate: float, rx_rate: float) -> MAVLink_ss_link_stats_message:
+        """
+        Statistics of one radio link as seen by one node, published with the
+        node's status.
+
+        time_usec                 : Simulation time of the node. [us] (type:uint64_t)
+        node                      : Radio node reporting. (type:uint8_t)
+        peer                      : Radio node at the other end. (type:uint8_t)
+        sent                      : Frames sent toward the peer. (type:uint32_t)
+        delivered                 : Frames received from the peer and accepted. (type:uint32_t)
+        lost                      : Frames from the peer dropped by the link (loss, range, faults, corruption). (type:uint32_t)
+        queued                    : Frames waiting in the send queue. (type:uint16_t)
+        queue_dropped             : Frames dropped because the send queue was full. (type:uint32_t)
+        tx_rate                   : Bytes per second sent (simulation time). [bytes/s] (type:float)
+        rx_rate                   : Bytes per second received (simulation time). [bytes/s] (type:float)
+
+        """
+        return MAVLink_ss_link_stats_message(time_usec, node, peer, sent, delivered, lost, queued, queue_dropped, tx_rate, rx_rate)
+
+    def ss_link_stats_send(self, time_usec: int, node: int, peer: int, sent: int, delivered: int, lost: int, queued: int, queue_dropped: int, tx_rate: float, rx_rate: float, force_mavlink1: bool = False) -> None:
+        """
+        Statistics of one radio link as seen by one node, published with the
+        node's status.
+
+        time_usec                 : Simulation time of the node. [us] (type:uint64_t)
+        node                      : Radio node reporting. (type:uint8_t)
+        peer                      : Radio node at the other end. (type:uint8_t)
+        sent                      : Frames sent toward the peer. (type:uint32_t)
+        delivered                 : Frames received from the peer and accepted. (type:uint32_t)
+        lost                      : Frames from the peer dropped by the link (loss, range, faults, corruption). (type:uint32_t)
+        queued                    : Frames waiting in the send queue. (type:uint16_t)
+        queue_dropped             : Frames dropped because the send queue was full. (type:uint32_t)
+        tx_rate                   : Bytes per second sent (simulation time). [bytes/s] (type:float)
+        rx_rate                   : Bytes per second received (simulation time). [bytes/s] (type:float)
+
+        """
+        self.send(self.ss_link_stats_encode(time_usec, node, peer, sent, delivered, lost, queued, queue_dropped, tx_rate, rx_rate), force_mavlink1=force_mavlink1)
 
     def sys_status_encode(self, onboard_control_sensors_present: int, onboard_control_sensors_enabled: int, onboard_control_sensors_health: int, load: int, voltage_battery: int, current_battery: int, battery_remaining: int, drop_rate_comm: int, errors_comm: int, errors_count1: int, errors_count2: int, errors_count3: int, errors_count4: int, onboard_control_sensors_present_extended: int = 0, onboard_control_sensors_enabled_extended: int = 0, onboard_control_sensors_health_extended: int = 0) -> MAVLink_sys_status_message:
         """

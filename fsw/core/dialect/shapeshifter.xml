@@ -13,6 +13,21 @@
       <entry value="1" name="SS_NODE_KIND_COBOT"><description>A Cobot's flight software.</description></entry>
       <entry value="2" name="SS_NODE_KIND_HOMEBASE"><description>The Home-base lander and gateway.</description></entry>
     </enum>
+    <enum name="SS_RADIO_ENV">
+      <description>Propagation environment of a radio link (it sets the range).</description>
+      <entry value="0" name="SS_RADIO_ENV_OPEN"><description>Open surface: both ends outside any cave.</description></entry>
+      <entry value="1" name="SS_RADIO_ENV_CAVE"><description>At least one end inside a cave or lava tube.</description></entry>
+    </enum>
+    <enum name="SS_FAULT_KIND">
+      <description>Kind of an injected radio-link fault.</description>
+      <entry value="1" name="SS_FAULT_LOSS"><description>Frame loss: value1 percent (0..100).</description></entry>
+      <entry value="2" name="SS_FAULT_LATENCY"><description>Added latency: value1 ms, value2 jitter ms (uniform +-).</description></entry>
+      <entry value="3" name="SS_FAULT_BANDWIDTH"><description>Bandwidth cap: value1 bit/s.</description></entry>
+      <entry value="4" name="SS_FAULT_PARTITION"><description>Partition: node_a is in group value1; links between nodes of different groups are cut (nodes without a group are in group 0).</description></entry>
+      <entry value="5" name="SS_FAULT_BLACKOUT"><description>Blackout: node_a neither sends nor receives.</description></entry>
+      <entry value="6" name="SS_FAULT_CORRUPTION"><description>Bit errors: value1 probability per bit (the MAVLink CRC must catch them).</description></entry>
+      <entry value="7" name="SS_FAULT_DUPLICATION"><description>Duplication: value1 percent of frames delivered twice.</description></entry>
+    </enum>
   </enums>
   <messages>
     <message id="53000" name="SS_NODE_STATUS">
@@ -26,6 +41,41 @@
       <field type="int8_t" name="battery_remaining" units="%">Battery remaining, -1 if unknown.</field>
       <field type="uint16_t" name="members">Simulator: Cobots in the lockstep barrier. Others: 0.</field>
       <field type="uint32_t" name="dropped">Frames received but dropped (malformed, bad CRC, unexpected).</field>
+    </message>
+    <message id="53001" name="SS_RADIO_LINK">
+      <description>One entry of the radio propagation table the simulator publishes on sim/links a few times per second: what the physics allows between two radio nodes. Radio nodes are numbered by MAVLink system id (Cobot K is K, the homebase 200). A pair missing from the table cannot hear each other.</description>
+      <field type="uint64_t" name="time_usec" units="us">Simulation time of the table.</field>
+      <field type="uint8_t" name="node_a">Radio node (system id) at one end.</field>
+      <field type="uint8_t" name="node_b">Radio node (system id) at the other end.</field>
+      <field type="uint8_t" name="los">1 when the line of sight between the ends is clear of terrain and cave walls.</field>
+      <field type="uint8_t" name="environment" enum="SS_RADIO_ENV">Propagation environment of the link.</field>
+      <field type="float" name="distance" units="m">Distance between the ends.</field>
+      <field type="float" name="range" units="m">Range of the link in its environment (and line-of-sight state).</field>
+      <field type="float" name="loss">Probability that a frame is lost, 0..1 (grows toward the edge of range).</field>
+      <field type="uint32_t" name="bandwidth" units="bits/s">Bandwidth of the link.</field>
+    </message>
+    <message id="53002" name="SS_LINK_FAULT">
+      <description>One active injected fault. The fault table on ctl/faults is the set of these frames in one put; an empty put clears every fault.</description>
+      <field type="uint16_t" name="fault_id">Identifier of the fault within the table.</field>
+      <field type="uint8_t" name="kind" enum="SS_FAULT_KIND">Kind of fault.</field>
+      <field type="uint8_t" name="node_a">Radio node it applies to (0: every node).</field>
+      <field type="uint8_t" name="node_b">With node_a, the one link node_a-node_b (0: every link of node_a).</field>
+      <field type="float" name="value1">First value (see SS_FAULT_KIND).</field>
+      <field type="float" name="value2">Second value (see SS_FAULT_KIND).</field>
+      <field type="uint64_t" name="until_usec" units="us">Simulation time at which the fault ends (0: until cleared).</field>
+    </message>
+    <message id="53003" name="SS_LINK_STATS">
+      <description>Statistics of one radio link as seen by one node, published with the node's status.</description>
+      <field type="uint64_t" name="time_usec" units="us">Simulation time of the node.</field>
+      <field type="uint8_t" name="node">Radio node reporting.</field>
+      <field type="uint8_t" name="peer">Radio node at the other end.</field>
+      <field type="uint32_t" name="sent">Frames sent toward the peer.</field>
+      <field type="uint32_t" name="delivered">Frames received from the peer and accepted.</field>
+      <field type="uint32_t" name="lost">Frames from the peer dropped by the link (loss, range, faults, corruption).</field>
+      <field type="uint16_t" name="queued">Frames waiting in the send queue.</field>
+      <field type="uint32_t" name="queue_dropped">Frames dropped because the send queue was full.</field>
+      <field type="float" name="tx_rate" units="bytes/s">Bytes per second sent (simulation time).</field>
+      <field type="float" name="rx_rate" units="bytes/s">Bytes per second received (simulation time).</field>
     </message>
   </messages>
 </mavlink>
