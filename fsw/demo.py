@@ -18,16 +18,17 @@ import signal
 import socket
 import sys
 import time
-from contextlib import aclosing
+from contextlib import aclosing, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, AsyncIterator, Callable
+from typing import Any, AsyncIterator, Callable, Iterator
 
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan, MissionProgress
 from mavsdk.asyncio.plugins.telemetry import Battery, FlightMode, LandedState, Position, StatusText, TelemetryAsync
 from mavsdk.exceptions import MavsdkError
+from mavsdk.logging import log_subscribe, log_unsubscribe
 
 from fsw.core.geo import GeoOrigin
 from fsw.core.keys import SIM_NODE, Keys
@@ -36,6 +37,7 @@ from fsw.core.transport import Transport, TransportError
 from fsw.homebase.gateway import API_LOCAL_BASE, API_REMOTE_BASE, GCS_LOCAL_PORT
 
 SYSID = 1
+API_PORT = API_REMOTE_BASE + SYSID - 1  # MAVSDK's port for Cobot 1, as PX4 SITL's instance 0
 POINTS = 5
 RADIUS_M = 5.0
 ALT_M = 3.0
@@ -77,6 +79,10 @@ def timeline_line(sim_s: float | None, wall_s: float, text: str) -> str:
     """One timeline line: simulation time (once the swarm's clock is heard) and wall time."""
     sim = f"{sim_s:7.1f} s" if sim_s is not None else "      - s"
     return f"[sim {sim} | wall {wall_s:6.1f} s] {text}"
+
+
+def cobots(count: int) -> str:
+    return f"{count} Cobot" if count == 1 else f"{count} Cobots"
 
 
 def path_length(points: list[tuple[float, float, float]]) -> float:
@@ -206,7 +212,7 @@ def launch_argv(args: argparse.Namespace, run_dir: Path) -> list[str]:
 
 def swarm_ports(cobots: int) -> list[int]:
     """The UDP ports the demo (MAVSDK on Cobot 1's API port) and the swarm's gateway bind."""
-    return [API_REMOTE_BASE + SYSID - 1, GCS_LOCAL_PORT, *range(API_LOCAL_BASE, API_LOCAL_BASE + cobots)]
+    return [API_PORT, GCS_LOCAL_PORT, *range(API_LOCAL_BASE, API_LOCAL_BASE + cobots)]
 
 
 def busy_udp_ports(ports: list[int]) -> list[int]:
@@ -313,7 +319,7 @@ class Swarm:
                     self.say(f"launcher: {line[2:].strip()}")
                     self._fail(line[2:].strip())
                 elif line.startswith("shapeshifter:"):
-                    last_error = line
+                    last_error = line.removeprefix("shapeshifter:").strip()
         code = await self.proc.wait()
         self._fail(f"the launcher exited with status {code}" + (f": {last_error}" if last_error else ""))
 
@@ -402,15 +408,26 @@ async def _demo_flight(args: argparse.Namespace, swarm: Swarm, sim: SimView, nar
     sim.open(args.router)
     await sim.wait_members(args.cobots)
     narrator.mark("swarm in lockstep")
-    timeline.say(f"all {args.cobots} Cobots are in the lockstep barrier")
+    timeline.say(f"the lockstep barrier holds {cobots(args.cobots)}")
     cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     async with Mavsdk(cfg) as mavsdk:
-        await mavsdk.add_any_connection(f"udpin://0.0.0.0:{API_REMOTE_BASE + SYSID - 1}")
+        await mavsdk.add_any_connection(f"udpin://0.0.0.0:{API_PORT}")
         drone = await mavsdk.first_autopilot(timeout_s=AUTOPILOT_WAIT_S)
         if drone is None:
-            raise DemoError(f"no autopilot on UDP {API_REMOTE_BASE + SYSID - 1} within {AUTOPILOT_WAIT_S:.0f} s")
-        timeline.say(f"MAVSDK connected to Cobot {SYSID} on udpin://0.0.0.0:{API_REMOTE_BASE + SYSID - 1}")
+            raise DemoError(f"no autopilot on UDP {API_PORT} within {AUTOPILOT_WAIT_S:.0f} s")
+        timeline.say(f"MAVSDK connected to Cobot {SYSID} on udpin://0.0.0.0:{API_PORT}")
         await _fly(drone, narrator, timeline)
+
+
+@contextmanager
+def _mavsdk_log(path: Path) -> Iterator[None]:
+    """MAVSDK's own log lines go to a file instead of interleaving with the timeline."""
+    with open(path, "a", buffering=1) as out:
+        log_subscribe(lambda level, message, file, line: out.write(f"{time.strftime('%H:%M:%S')} {level.name} {message}\n") > 0)
+        try:
+            yield
+        finally:
+            log_unsubscribe()
 
 
 def _stop_event() -> asyncio.Event:
@@ -454,23 +471,24 @@ async def _demo(args: argparse.Namespace, run_dir: Path) -> int:
     timeline = Timeline(sim)
     narrator = Narrator(POINTS)
     swarm = Swarm(launch_argv(args, run_dir), run_dir, timeline.say)
-    timeline.say(f"launching {args.cobots} Cobots at speed {args.speed:g}; run folder {run_dir}")
+    timeline.say(f"launching {cobots(args.cobots)} at speed {args.speed:g}; run folder {run_dir}")
     try:
         await swarm.start()
     except OSError as exc:
         _complain(f"cannot start the swarm: {exc}")
         return 1
     try:
-        flight = asyncio.ensure_future(_demo_flight(args, swarm, sim, narrator, timeline))
-        problem = await _race(flight, stop, swarm, args.timeout)
+        with _mavsdk_log(swarm.out_path.with_name("mavsdk.log")):
+            flight = asyncio.ensure_future(_demo_flight(args, swarm, sim, narrator, timeline))
+            problem = await _race(flight, stop, swarm, args.timeout)
     finally:
         timeline.say("stopping the swarm")
         await swarm.stop()
         sim.close()
-    return _report(narrator, run_dir, problem)
+    return report(narrator, run_dir, problem)
 
 
-def _report(narrator: Narrator, run_dir: Path, problem: str | None) -> int:
+def report(narrator: Narrator, run_dir: Path, problem: str | None) -> int:
     """The summary (once the Cobot has armed) and the verdict; the exit status of the demo."""
     if "armed" in narrator.reached:
         print("\n".join(summary_lines(narrator.summary(), run_dir)))
@@ -481,6 +499,9 @@ def _report(narrator: Narrator, run_dir: Path, problem: str | None) -> int:
     if problem == "interrupted":
         _complain("interrupted; the swarm is stopped")
         return 130
+    if not narrator.reached:
+        _complain(f"{problem}; the launcher's output is in {run_dir / 'logs' / 'launcher.out'}")
+        return 1
     what = problem or "the flight ended early"
     _complain(f"{what}; did not happen: {', '.join(missing)}" if missing else what)
     return 1
@@ -492,4 +513,7 @@ def _complain(message: str) -> None:
 
 def run(args: argparse.Namespace, run_dir: Path) -> int:
     """`shapeshifter demo`: the exit status is 0 only if every milestone of the flight happened."""
-    return asyncio.run(_demo(args, run_dir))
+    try:
+        return asyncio.run(_demo(args, run_dir))
+    except KeyboardInterrupt:  # before the signal handlers are installed: nothing is started yet
+        return 130

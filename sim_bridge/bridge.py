@@ -1,9 +1,10 @@
-"""The simulator loop: lockstep HIL with every live Cobot, physics, clock and status.
+"""The simulator loop: lockstep HIL with every live Cobot, physics, clock, radio links and status.
 
 Step k: sense every vehicle at t_k and publish its HIL datagram; wait until every barrier member
 has answered t_k (or the barrier's deadline passes, dropping the silent ones with their motors
-cut); apply the motor commands; advance pybullet by dt. `speed` paces simulation time against
-wall time (0 = as fast as possible). Presence tokens `alive/cobot-<sysid>` spawn vehicles.
+cut); apply the motor commands; every SIM_RADIO_PERIOD publish the propagation table of t_k on
+`sim/links`; advance pybullet by dt. `speed` paces simulation time against wall time (0 = as
+fast as possible). Presence tokens `alive/cobot-<sysid>` spawn vehicles.
 """
 
 from __future__ import annotations
@@ -21,9 +22,10 @@ from fsw.core.transport import Publisher, Transport
 from hil.barrier import LockstepBarrier
 from hil.contract import decode_actuators, encode_step
 from sim_bridge.airframe import Airframe
-from sim_bridge.terrain import Terrain
+from sim_bridge.radio_links import RadioLinks
+from sim_bridge.radio_model import RadioModel, encode_links
+from sim_bridge.scene import build_scene
 from sim_bridge.vehicle import SimVehicle
-from sim_bridge.world import World
 
 log = logging.getLogger("sim")
 
@@ -54,10 +56,12 @@ class SimBridge:
         self.dt = 1.0 / self.rate
         self.dt_usec = int(round(1e6 / self.rate))
         self.origin = GeoOrigin(params["SIM_ORIGIN_LAT"], params["SIM_ORIGIN_LON"], params["SIM_ORIGIN_ALT"])
-        self.terrain = Terrain(amplitude_m=params["SIM_TERR_AMP"], pad_radius_m=params["SIM_TERR_PAD"],
-                               seed=int(params["SIM_SEED"]))
-        self.world = World(self.dt, params["SIM_GRAVITY"], self.terrain)
+        scene = build_scene(params, self.dt)
+        self.terrain, self.world = scene.terrain, scene.world
         self.airframe = Airframe.from_params(params)
+        homebase_antenna = (0.0, 0.0, self.terrain.height_at(0.0, 0.0) + params["SIM_RADIO_HB_H"])
+        self.radio = RadioLinks(self.world, RadioModel(params), scene.cave, homebase_antenna, self.airframe.size[2] / 2)
+        self.links_period_usec = int(round(params["SIM_RADIO_PERIOD"] * 1e6))
         self.barrier = LockstepBarrier(params["SIM_LOCK_TMO"])
         self.vehicles: dict[int, SimVehicle] = {}
         self.sensor_pubs: dict[int, Publisher] = {}
@@ -123,10 +127,12 @@ class SimBridge:
         t.watch_presence(self.keys.alive("cobot-$*"), self._on_presence)
         t.declare_presence(self.keys.alive(SIM_NODE))
         clock = t.publisher(self.keys.clock)
+        links = t.publisher(self.keys.sim_links)
         status = t.publisher(self.keys.status(SIM_NODE))
         loop = asyncio.get_running_loop()
         pace_wall, pace_sim = time.monotonic(), 0.0
         next_status = 0.0
+        next_links = 0
         step = 0
         try:
             while not stop.is_set():
@@ -139,6 +145,9 @@ class SimBridge:
                     if sysid not in self.present:
                         vehicle.refresh()
                     vehicle.apply_controls(self.dt)
+                if self.time_usec >= next_links:
+                    next_links += self.links_period_usec
+                    links.put(self._links_datagram())
                 self.world.step()
                 step += 1
                 self.time_usec = step * self.dt_usec
@@ -182,6 +191,11 @@ class SimBridge:
     def _timeout(self) -> None:
         if self._done is not None and not self._done.done():
             self._done.set_result(None)
+
+    def _links_datagram(self) -> bytes:
+        """The propagation table at the current step, from every spawned Cobot and the Home-base."""
+        bodies = {sysid: vehicle.state[0] for sysid, vehicle in self.vehicles.items()}
+        return encode_links(self.codec, self.time_usec, self.radio.table(bodies))
 
     def _status_frame(self) -> bytes:
         return encode_status(self.codec, self.time_usec, mav.SS_NODE_KIND_SIM, members=len(self.barrier.members),

@@ -1,4 +1,4 @@
-"""The simulator's declared parameters: Titan's environment and the Cobot airframe.
+"""The simulator's declared parameters: Titan's environment, the Cobot airframe, the cave, the radio.
 
 Defaults come from the Shapeshifter report (shared/PAPER.md, by section) or, where the report is
 silent, from the cited hardware. Derived quantities (rotor coefficients, heater power, battery
@@ -83,4 +83,31 @@ LOCKSTEP = [
     fparam("SIM_LOCK_TMO", 1.0, 0.01, 60.0, "s", "Wall time a vehicle may stay silent before it leaves the barrier"),
 ]
 
-ALL: list[ParamSpec] = TITAN + AIRFRAME + SENSORS + LOCKSTEP
+CAVE = [
+    # "Flying and Flying-array": the comm-chain explores a cryovolcanic lava tube; the report's
+    # LAMP map is of a subsurface void about 200 m long. Default: a tube 180 m long running east
+    # from (40 E, -30 N), so that it clears the pad and the spawn rows and its axis passes 30 m
+    # south of the Home-base (no line of sight beyond about 8 m inside).
+    iparam("SIM_CAVE_EN", 1, 0, 1, "", "Build the lava tube (1) or not (0)"),
+    fparam("SIM_CAVE_E", 40.0, -2000.0, 2000.0, "m", "East of the middle of the tube's entrance"),
+    fparam("SIM_CAVE_N", -30.0, -2000.0, 2000.0, "m", "North of the middle of the tube's entrance"),
+    fparam("SIM_CAVE_HDG", 90.0, 0.0, 360.0, "deg", "Direction from the entrance inward, clockwise from north"),
+    fparam("SIM_CAVE_LEN", 180.0, 10.0, 2000.0, "m", "Length of the tube's interior"),
+    fparam("SIM_CAVE_W", 5.0, 1.0, 50.0, "m", "Width of the tube's interior"),
+    fparam("SIM_CAVE_H", 3.5, 1.0, 50.0, "m", "Height of the tube's interior above its floor"),
+]
+
+RADIO = [
+    # "Communications": the mesh experiment held about 700 kbit/s over 4 nodes about 40 m apart.
+    fparam("SIM_RADIO_PERIOD", 0.25, 0.01, 10.0, "s", "Simulation time between propagation tables on sim/links"),
+    fparam("SIM_RADIO_R_OPEN", 300.0, 1.0, 100000.0, "m", "Range in the open with line of sight (assumed: low-power 2.4 GHz, dipoles)"),
+    fparam("SIM_RADIO_R_CAVE", 60.0, 1.0, 100000.0, "m", "Range in a cave with line of sight (40 m hops stay below the knee)"),
+    fparam("SIM_RADIO_NLOS_F", 0.3, 0.0, 1.0, "", "Range factor without line of sight (through walls or terrain)"),
+    fparam("SIM_RADIO_KNEE", 0.7, 0.0, 0.99, "", "Fraction of the range up to which the loss stays at its floor"),
+    fparam("SIM_RADIO_LOSS0", 0.01, 0.0, 1.0, "", "Frame loss well inside range"),
+    iparam("SIM_RADIO_BW", 700000, 1000, 100000000, "bit/s", "Bandwidth of a link well inside range"),
+    fparam("SIM_RADIO_BWEDGE", 0.1, 0.0, 1.0, "", "Fraction of the bandwidth left at the edge of range (rate adaptation)"),
+    fparam("SIM_RADIO_HB_H", 1.5, 0.0, 50.0, "m", "Height of the Home-base antenna above the ground"),
+]
+
+ALL: list[ParamSpec] = TITAN + AIRFRAME + SENSORS + LOCKSTEP + CAVE + RADIO

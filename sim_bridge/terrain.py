@@ -2,18 +2,31 @@
 
 The heightmap is a plain numpy grid (ENU, metres) so that spawn heights, tests and the radio
 model can query it without pybullet; `world.py` turns the same grid into a heightfield body.
+Flat areas (the cave's footprint) are kept at ground level (0) like the pad, so that a tube built
+of boxes sits level on the ground; the hills blend in over `FLAT_BLEND_M` around them.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Callable, Iterable
 
 import numpy as np
 
+DEFAULT_SIZE_M = 256.0
+FLAT_BLEND_M = 20.0
+
+DistanceField = Callable[[np.ndarray, np.ndarray], np.ndarray]  # (east, north) grids -> metres
+
+
+def _smoothstep(t: np.ndarray) -> np.ndarray:
+    t = np.clip(t, 0.0, 1.0)
+    return 3 * t**2 - 2 * t**3
+
 
 class Terrain:
-    def __init__(self, size_m: float = 256.0, resolution_m: float = 1.0, amplitude_m: float = 0.6,
-                 pad_radius_m: float = 30.0, seed: int = 1):
+    def __init__(self, size_m: float = DEFAULT_SIZE_M, resolution_m: float = 1.0, amplitude_m: float = 0.6,
+                 pad_radius_m: float = 30.0, seed: int = 1, flat: Iterable[DistanceField] = ()):
         n = int(round(size_m / resolution_m)) + 1
         self.n = n
         self.resolution = resolution_m
@@ -29,9 +42,10 @@ class Terrain:
             k = 2 * math.pi / wavelength
             h += np.sin(k * (x * math.cos(angle) + y * math.sin(angle)) + phase)
         h *= amplitude_m / 6 ** 0.5
-        r = np.hypot(x, y)
-        blend = np.clip((r - pad_radius_m) / max(pad_radius_m, 1.0), 0.0, 1.0)
-        self.heights = h * (3 * blend**2 - 2 * blend**3)  # smoothstep from the pad to the hills
+        h *= _smoothstep((np.hypot(x, y) - pad_radius_m) / max(pad_radius_m, 1.0))  # pad to hills
+        for distance in flat:
+            h *= _smoothstep(distance(x, y) / FLAT_BLEND_M)
+        self.heights = h
 
     def height_at(self, x: float, y: float) -> float:
         """Bilinear height at world (east, north); outside the map the edge height continues."""

@@ -1,16 +1,25 @@
 """The pybullet world: the one module that imports pybullet (DIRECT mode, no GUI).
 
-It owns bodies and contacts only; forces are computed elsewhere and applied here in the world
-frame (ENU), once per step, and cleared by pybullet after each step.
+It owns bodies, contacts and ray tests only; forces are computed elsewhere and applied here in
+the world frame (ENU), once per step, and cleared by pybullet after each step.
 """
 
 from __future__ import annotations
 
+import math
+from typing import Sequence
+
 import pybullet
 
+from sim_bridge.cave import Cave
 from sim_bridge.terrain import Terrain
 
 Vec = tuple[float, float, float]
+
+GROUND_FRICTION = 1.0
+# Bullet's StaticFilter: the collision group pybullet gives every body of mass 0 (terrain, cave).
+# Rays that only test this group pass through every vehicle, the two ends included.
+STATIC_GROUP = 2
 
 
 class World:
@@ -35,15 +44,26 @@ class World:
         )
         # pybullet centres a heightfield on the middle of its height range.
         mid = float(heights.max() + heights.min()) / 2
-        body = p.createMultiBody(0, shape, -1, [0, 0, mid], [0, 0, 0, 1], physicsClientId=self._client)
-        p.changeDynamics(body, -1, lateralFriction=1.0, restitution=0.0, physicsClientId=self._client)
+        return self._as_ground(p.createMultiBody(0, shape, -1, [0, 0, mid], [0, 0, 0, 1], physicsClientId=self._client))
+
+    def _as_ground(self, body: int) -> int:
+        self._p.changeDynamics(body, -1, lateralFriction=GROUND_FRICTION, restitution=0.0, physicsClientId=self._client)
         return body
 
-    def add_box(self, mass: float, size: Vec, position: Vec, friction: float) -> int:
+    def _box(self, mass: float, size: Vec, position: Vec, yaw: float = 0.0) -> int:
         p = self._p
         half = [s / 2 for s in size]
         shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self._client)
-        body = p.createMultiBody(mass, shape, -1, list(position), [0, 0, 0, 1], physicsClientId=self._client)
+        orientation = [0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)]
+        return p.createMultiBody(mass, shape, -1, list(position), orientation, physicsClientId=self._client)
+
+    def add_tunnel(self, cave: Cave) -> list[int]:
+        """The cave's floor, walls, roof and far end as static boxes (ground friction)."""
+        return [self._as_ground(self._box(0.0, box.size, box.centre, box.yaw)) for box in cave.boxes()]
+
+    def add_box(self, mass: float, size: Vec, position: Vec, friction: float) -> int:
+        p = self._p
+        body = self._box(mass, size, position)
         # No artificial damping: drag is modelled explicitly.
         p.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, lateralFriction=friction,
                          restitution=0.0, physicsClientId=self._client)
@@ -60,6 +80,21 @@ class World:
         p = self._p
         p.applyExternalForce(body, -1, force, position, p.WORLD_FRAME, physicsClientId=self._client)
         p.applyExternalTorque(body, -1, torque, p.WORLD_FRAME, physicsClientId=self._client)
+
+    def line_of_sight(self, pairs: Sequence[tuple[Vec, Vec]]) -> list[bool]:
+        """Per segment, whether terrain and cave leave it clear; vehicles never block.
+
+        One rayTestBatch for all segments (split only beyond pybullet's batch limit).
+        """
+        p = self._p
+        limit = p.MAX_RAY_INTERSECTION_BATCH_SIZE
+        clear: list[bool] = []
+        for i in range(0, len(pairs), limit):
+            chunk = pairs[i:i + limit]
+            hits = p.rayTestBatch([a for a, _ in chunk], [b for _, b in chunk], collisionFilterMask=STATIC_GROUP,
+                                  physicsClientId=self._client)
+            clear.extend(hit[0] == -1 for hit in hits)
+        return clear
 
     def step(self) -> None:
         self._p.stepSimulation(physicsClientId=self._client)

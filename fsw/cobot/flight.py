@@ -26,7 +26,7 @@ from fsw.cobot.failure_injection import FailureInjector
 from fsw.cobot.land_detector import LandDetector
 from fsw.cobot.manual_control import ManualFlight, ManualInput, Sticks
 from fsw.cobot.mission_runner import mission_problem
-from fsw.cobot.navigator import Navigator, RtlPhase
+from fsw.cobot.navigator import Navigator
 from fsw.cobot.offboard import OffboardInput
 from fsw.cobot.power import BatteryEstimator
 from fsw.cobot.topics import (
@@ -355,8 +355,7 @@ class FlightSoftware:
             value = LandedState.ON_GROUND
         elif nav_state is NavState.AUTO_TAKEOFF:
             value = LandedState.TAKEOFF
-        elif nav_state in (NavState.AUTO_LAND, NavState.DESCEND) or (
-                nav_state is NavState.AUTO_RTL and self.navigator.rtl_phase is RtlPhase.LAND):
+        elif self.navigator.landing and nav_state is self.navigator.mode:
             value = LandedState.LANDING
         else:
             value = LandedState.IN_AIR

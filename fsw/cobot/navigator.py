@@ -99,6 +99,15 @@ class Navigator:
         if math.isfinite(yaw):
             self.yaw = yaw
 
+    @property
+    def landing(self) -> bool:
+        """The setpoint is a landing (PX4 reports LANDED_STATE_LANDING then)."""
+        if self.mode in (NavState.AUTO_LAND, NavState.DESCEND):
+            return True
+        if self.mode is NavState.AUTO_RTL:
+            return self.rtl_phase is RtlPhase.LAND
+        return self.mode is NavState.AUTO_MISSION and (self._mission_landing or self._mission_landed)
+
     def cruise(self) -> float:
         """Horizontal speed of auto modes: a mission's DO_CHANGE_SPEED, else a commanded one, else MPC_XY_CRUISE."""
         return self.mission.speed or self.cruise_override or self.p["MPC_XY_CRUISE"]

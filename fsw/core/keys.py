@@ -33,6 +33,15 @@ class Keys:
     def clock(self) -> str:
         return f"{self.root}/sim/clock"
 
+    @property
+    def sim_links(self) -> str:
+        """The radio propagation table the simulator publishes (SS_RADIO_LINK frames)."""
+        return f"{self.root}/sim/links"
+
+    @property
+    def ctl_faults(self) -> str:
+        return f"{self.root}/ctl/faults"
+
     def node_of(self, key: str) -> str:
         """The last path element of a key: the node name of `alive/<node>` or `radio/<node>`."""
         return key.rsplit("/", 1)[-1]

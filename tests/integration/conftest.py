@@ -37,6 +37,7 @@ def swarm(tmp_path_factory):
              "--battery", f"{LOW_BATTERY_SYSID}=0.1", "--no-table"],
             stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     extra: list[subprocess.Popen] = []  # processes a test restarted by hand, outside the launcher
+    children: list[int] = []
     try:
         # the status table shows every cobot in the barrier once the sim reports all members
         wait_text(out, f"lockstep      {COBOTS}", 60)

@@ -11,35 +11,19 @@ import sys
 
 import pytest
 from mavsdk.asyncio.plugins.action import ActionAsync
-from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
+from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem
 from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState, TelemetryAsync
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
-from fsw.core.geo import TITAN_RADIUS_M
 from fsw.core.tlog import read_tlog
+from fsw.demo import survey_plan
 from tests.integration.ground import first, mavsdk_drone
 
 pytestmark = pytest.mark.integration
 
 SYSID = 1
-RADIUS_M = 5.0
-ALT_M = 3.0
-
-
-def hexagon(lat0: float, lon0: float) -> list[MissionItem]:
-    """Six waypoints on a circle around home; the third changes the speed, the last one lands."""
-    items = []
-    for k in range(6):
-        a = k * math.pi / 3
-        lat = lat0 + math.degrees(RADIUS_M * math.cos(a) / TITAN_RADIUS_M)
-        lon = lon0 + math.degrees(RADIUS_M * math.sin(a) / (TITAN_RADIUS_M * math.cos(math.radians(lat0))))
-        items.append(MissionItem(
-            latitude_deg=lat, longitude_deg=lon, relative_altitude_m=ALT_M,
-            speed_m_s=1.2 if k == 2 else float("nan"), is_fly_through=False, acceptance_radius_m=1.0,
-            vehicle_action=MissionItem.VehicleAction.LAND if k == 5 else MissionItem.VehicleAction.NONE))
-    return items
 
 
 def same_item(a: MissionItem, b: MissionItem) -> bool:
@@ -55,7 +39,7 @@ async def test_six_waypoint_mission(swarm):
         await first(telemetry.subscribe_health(), lambda h: h.is_global_position_ok and h.is_home_position_ok
                     and h.is_armable, 60)
         home = await first(telemetry.subscribe_home(), lambda h: True, 10)
-        plan = MissionPlan(hexagon(home.latitude_deg, home.longitude_deg))
+        plan = survey_plan(home.latitude_deg, home.longitude_deg, points=6)  # a hexagon; the third slows down, the last lands
         await mission.set_return_to_launch_after_mission(False)
         await mission.upload_mission(plan)
         downloaded = await mission.download_mission()

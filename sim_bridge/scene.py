@@ -1,0 +1,40 @@
+"""The Titan scene the SIM_* parameters declare: terrain, the pybullet world and the lava tube.
+
+The terrain grid grows beyond its default to hold the whole tube plus the blend back to the
+hills, and stays flat (ground level) under the tube as on the pad.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Mapping
+
+from sim_bridge.cave import Cave
+from sim_bridge.terrain import DEFAULT_SIZE_M, FLAT_BLEND_M, Terrain
+from sim_bridge.world import World
+
+
+@dataclass(frozen=True)
+class Scene:
+    terrain: Terrain
+    world: World
+    cave: Cave | None
+
+
+def terrain_size(cave: Cave | None) -> float:
+    """Side of the square terrain grid: the default, or enough to hold the tube and its blend."""
+    if cave is None:
+        return DEFAULT_SIZE_M
+    return max(DEFAULT_SIZE_M, 2.0 * math.ceil(cave.extent() + FLAT_BLEND_M))
+
+
+def build_scene(params: Mapping[str, float], dt: float) -> Scene:
+    cave = Cave.from_params(params)
+    flat = [cave.footprint_distance] if cave is not None else []
+    terrain = Terrain(size_m=terrain_size(cave), amplitude_m=params["SIM_TERR_AMP"],
+                      pad_radius_m=params["SIM_TERR_PAD"], seed=int(params["SIM_SEED"]), flat=flat)
+    world = World(dt, params["SIM_GRAVITY"], terrain)
+    if cave is not None:
+        world.add_tunnel(cave)
+    return Scene(terrain, world, cave)
