@@ -29,6 +29,7 @@ integration: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m bench.lockstep_rtf
+	$(PY) -m bench.radio_links
 
 # Regenerate the committed MAVLink dialect module from its XML (tests check they agree).
 dialect: $(STAMP)

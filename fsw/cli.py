@@ -11,6 +11,7 @@ from pathlib import Path
 from fsw.core.cli_args import keys_from, name_value, non_negative_float, positive_float
 from fsw.core.keys import DEFAULT_SWARM
 from fsw.core.transport import DEFAULT_ENDPOINT
+from fsw.fault import add_parser as add_fault_parser, run as run_fault
 
 
 def _cobot_count(limit: int):
@@ -55,6 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--swarm", default=DEFAULT_SWARM, help="swarm name, the Zenoh key prefix ss/<swarm> (default %(default)s)")
     demo.add_argument("--router", default=DEFAULT_ENDPOINT, help="Zenoh endpoint of the swarm's router (default %(default)s)")
     demo.add_argument("--timeout", type=positive_float, default=300.0, help="give up after this many wall seconds (default %(default)g)")
+    add_fault_parser(sub)
     return parser
 
 
@@ -65,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
         return _plot(args)
     if args.command == "demo":
         return _demo(parser, args)
+    if args.command == "fault":
+        return run_fault(args)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s launcher %(levelname)s %(message)s")
     if args.command == "launch":
         from fsw.launcher import Launcher, default_run_dir

@@ -6,11 +6,13 @@ Frame of the tube: `along` from the middle of the entrance inward (heading, cloc
 level of the landing pad). The interior is 0..length along, +-width/2 across, 0..height up. Walls,
 roof, floor and the closed far end are `wall` thick, so the entrance is the only opening.
 
-Default layout (sim_bridge/params.py, CAVE): entrance at 40 E, -30 N, heading 90 (east), 180 m long,
-5 m wide, 3.5 m high: the tube covers 40..221 E, -33.5..-26.5 N, 48 m from the Home-base at its
-nearest, clear of the 30 m pad and of the spawn rows (north of +5 N). Its axis passes 30 m south of
-the Home-base, which sees in only through the entrance at a slant: no point more than about 8 m
-inside has line of sight to it.
+Default layout (sim_bridge/params.py, CAVE): entrance at 70 E, -60 N, heading 270 (west), 180 m
+long, 5 m wide, 3.5 m high: the interior spans 70..-110 E, -62.5..-57.5 N, and with its walls the
+tube covers 70..-111 E, -63.5..-56.5 N, 56.5 m from the Home-base at its nearest, clear of the
+30 m pad and of the spawn rows (north of +5 N), inside the default 256 m terrain grid. The
+Home-base stands beside the tube, 60 m north of its axis and 70 m along it, so the north wall
+hides every point of the interior from it; only about 4 m or more in front of the entrance can
+a radio see both the Home-base and into the tube.
 """
 
 from __future__ import annotations

@@ -85,13 +85,13 @@ LOCKSTEP = [
 
 CAVE = [
     # "Flying and Flying-array": the comm-chain explores a cryovolcanic lava tube; the report's
-    # LAMP map is of a subsurface void about 200 m long. Default: a tube 180 m long running east
-    # from (40 E, -30 N), so that it clears the pad and the spawn rows and its axis passes 30 m
-    # south of the Home-base (no line of sight beyond about 8 m inside).
+    # LAMP map ("Autonomy") is of a subsurface void about 200 m long. Default: a tube 180 m long
+    # running west from (70 E, -60 N), 60 m south of the Home-base and beside it, clear of the pad
+    # and the spawn rows, inside the default terrain grid; no point inside sees the Home-base.
     iparam("SIM_CAVE_EN", 1, 0, 1, "", "Build the lava tube (1) or not (0)"),
-    fparam("SIM_CAVE_E", 40.0, -2000.0, 2000.0, "m", "East of the middle of the tube's entrance"),
-    fparam("SIM_CAVE_N", -30.0, -2000.0, 2000.0, "m", "North of the middle of the tube's entrance"),
-    fparam("SIM_CAVE_HDG", 90.0, 0.0, 360.0, "deg", "Direction from the entrance inward, clockwise from north"),
+    fparam("SIM_CAVE_E", 70.0, -2000.0, 2000.0, "m", "East of the middle of the tube's entrance"),
+    fparam("SIM_CAVE_N", -60.0, -2000.0, 2000.0, "m", "North of the middle of the tube's entrance"),
+    fparam("SIM_CAVE_HDG", 270.0, 0.0, 360.0, "deg", "Direction from the entrance inward, clockwise from north"),
     fparam("SIM_CAVE_LEN", 180.0, 10.0, 2000.0, "m", "Length of the tube's interior"),
     fparam("SIM_CAVE_W", 5.0, 1.0, 50.0, "m", "Width of the tube's interior"),
     fparam("SIM_CAVE_H", 3.5, 1.0, 50.0, "m", "Height of the tube's interior above its floor"),

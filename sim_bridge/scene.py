@@ -1,7 +1,8 @@
 """The Titan scene the SIM_* parameters declare: terrain, the pybullet world and the lava tube.
 
-The terrain grid grows beyond its default to hold the whole tube plus the blend back to the
-hills, and stays flat (ground level) under the tube as on the pad.
+The terrain grid grows beyond its default when the tube (plus a margin of ground) does not fit
+on it, and stays flat (ground level) under the tube as on the pad. Growth costs start-up time:
+about 0.8 s more for a 500 m grid than for the default 256 m one (pybullet's heightfield).
 """
 
 from __future__ import annotations
@@ -11,8 +12,10 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from sim_bridge.cave import Cave
-from sim_bridge.terrain import DEFAULT_SIZE_M, FLAT_BLEND_M, Terrain
+from sim_bridge.terrain import DEFAULT_SIZE_M, Terrain
 from sim_bridge.world import World
+
+GROUND_MARGIN_M = 10.0  # ground beyond the tube's outermost corner
 
 
 @dataclass(frozen=True)
@@ -23,10 +26,10 @@ class Scene:
 
 
 def terrain_size(cave: Cave | None) -> float:
-    """Side of the square terrain grid: the default, or enough to hold the tube and its blend."""
+    """Side of the square terrain grid: the default, or enough to hold the tube and a margin."""
     if cave is None:
         return DEFAULT_SIZE_M
-    return max(DEFAULT_SIZE_M, 2.0 * math.ceil(cave.extent() + FLAT_BLEND_M))
+    return max(DEFAULT_SIZE_M, 2.0 * math.ceil(cave.extent() + GROUND_MARGIN_M))
 
 
 def build_scene(params: Mapping[str, float], dt: float) -> Scene:

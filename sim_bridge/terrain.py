@@ -14,7 +14,7 @@ from typing import Callable, Iterable
 import numpy as np
 
 DEFAULT_SIZE_M = 256.0
-FLAT_BLEND_M = 20.0
+FLAT_BLEND_M = 30.0
 
 DistanceField = Callable[[np.ndarray, np.ndarray], np.ndarray]  # (east, north) grids -> metres
 
@@ -43,8 +43,8 @@ class Terrain:
             h += np.sin(k * (x * math.cos(angle) + y * math.sin(angle)) + phase)
         h *= amplitude_m / 6 ** 0.5
         h *= _smoothstep((np.hypot(x, y) - pad_radius_m) / max(pad_radius_m, 1.0))  # pad to hills
-        for distance in flat:
-            h *= _smoothstep(distance(x, y) / FLAT_BLEND_M)
+        for distance in flat:  # level one cell beyond the area, so interpolation is level on all of it
+            h *= _smoothstep((distance(x, y) - resolution_m) / FLAT_BLEND_M)
         self.heights = h
 
     def height_at(self, x: float, y: float) -> float:

@@ -20,6 +20,7 @@ GROUND_FRICTION = 1.0
 # Bullet's StaticFilter: the collision group pybullet gives every body of mass 0 (terrain, cave).
 # Rays that only test this group pass through every vehicle, the two ends included.
 STATIC_GROUP = 2
+RAY_BATCH = pybullet.MAX_RAY_INTERSECTION_BATCH_SIZE - 1  # a full batch silently loses its last ray
 
 
 class World:
@@ -87,10 +88,9 @@ class World:
         One rayTestBatch for all segments (split only beyond pybullet's batch limit).
         """
         p = self._p
-        limit = p.MAX_RAY_INTERSECTION_BATCH_SIZE
         clear: list[bool] = []
-        for i in range(0, len(pairs), limit):
-            chunk = pairs[i:i + limit]
+        for i in range(0, len(pairs), RAY_BATCH):
+            chunk = pairs[i:i + RAY_BATCH]
             hits = p.rayTestBatch([a for a, _ in chunk], [b for _, b in chunk], collisionFilterMask=STATIC_GROUP,
                                   physicsClientId=self._client)
             clear.extend(hit[0] == -1 for hit in hits)

@@ -86,7 +86,7 @@ class CommandHandler:
         return cmd.request_arm(self.fsw.now, force) if round(p[0]) == 1 else cmd.request_disarm(force)
 
     def _takeoff(self, c: Command) -> Answer:
-        alt = c.params[6]
+        alt = self._amsl(c, c.params[6])
         self.fsw.navigator.takeoff_alt = alt if math.isfinite(alt) else None
         return self._mode(NavState.AUTO_TAKEOFF)
 
@@ -101,16 +101,20 @@ class CommandHandler:
 
     def _reposition(self, c: Command) -> Answer:
         p = c.params
-        alt = p[6]
-        home = self.fsw.home.latest
-        if c.frame in RELATIVE_FRAMES and math.isfinite(alt) and home is not None:
-            alt += home.alt
+        alt = self._amsl(c, p[6])
         lat, lon = _position_or_nan(p[4], p[5])
         change_mode = math.isfinite(p[1]) and int(p[1]) & mav.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE
         answer = self.fsw.reposition(lat, lon, alt, p[3], bool(change_mode))
         if answer.ok and math.isfinite(p[0]) and p[0] > 0:
-            self.fsw.navigator.cruise_override = p[0]
+            self.fsw.navigator.cruise_override = min(p[0], self.fsw.p["MPC_XY_VEL_MAX"])
         return answer
+
+    def _amsl(self, c: Command, alt: float) -> float:
+        """An altitude of a command as AMSL: COMMAND_INT's relative frames count from home."""
+        home = self.fsw.home.latest
+        if c.frame in RELATIVE_FRAMES and math.isfinite(alt) and home is not None:
+            return alt + home.alt
+        return alt
 
     def _pause_continue(self, c: Command) -> Answer:
         """PX4: 0 pauses (HOLD), 1 continues the mission."""
@@ -148,7 +152,8 @@ class CommandHandler:
 
 
 def _position_or_nan(lat: float, lon: float) -> tuple[float, float]:
-    """MAVLink position fields: NaN (or 0, 0 over COMMAND_INT) mean 'keep the current position'."""
-    if not (math.isfinite(lat) and math.isfinite(lon)) or (lat == 0 and lon == 0):
+    """MAVLink position fields: NaN (or 0, 0 over COMMAND_INT) mean 'keep the current position';
+    an infinite one goes on, to be refused."""
+    if math.isnan(lat) or math.isnan(lon) or (lat == 0 and lon == 0):
         return math.nan, math.nan
     return lat, lon

@@ -134,6 +134,8 @@ class FlightSoftware:
     def load_mission(self, items, current: int, items_changed: bool) -> None:
         """The stored mission changed (upload, clear, set current)."""
         runner = self.navigator.mission
+        if not items_changed and runner.current == current:
+            return  # the store echoing the runner's own progress
         if items_changed:
             runner.load(items, current)
             self._check_mission()

@@ -32,6 +32,8 @@ log = logging.getLogger("mavlink")
 AUTOPILOT_COMPONENT = mav.MAV_COMP_ID_AUTOPILOT1
 STATUSTEXT_LEN = 50
 MISSION_CURRENT_INTERVAL_S = 1.0  # PX4's mission manager sends MISSION_CURRENT once a second
+# Commands PX4 also takes when addressed to every system (target_system 0).
+BROADCAST_COMMANDS = frozenset({mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, mav.MAV_CMD_REQUEST_PROTOCOL_VERSION})
 
 
 class MavlinkEndpoint:
@@ -43,6 +45,7 @@ class MavlinkEndpoint:
         self.codec = Codec(sysid, AUTOPILOT_COMPONENT)
         self._send = send
         self.ignored = 0
+        self._text_id = 0
         self.telemetry = Telemetry(sysid, self.codec, fsw, params, self.send)
         self.missions = MissionStore(mission_path)
         self.mission = MissionProtocol(self.codec.mav, self.send, self.missions, sysid, AUTOPILOT_COMPONENT)
@@ -67,8 +70,16 @@ class MavlinkEndpoint:
             self._send(self.codec.encode(msg))
 
     def statustext(self, severity: int, text: str) -> None:
+        """A STATUSTEXT; a text longer than one message goes in MAVLink 2 chunks sharing an id."""
         log.info("STATUSTEXT %d %s", severity, text)
-        self.send(self.codec.mav.statustext_encode(severity, text[:STATUSTEXT_LEN].encode()))
+        data = text.encode()
+        if len(data) <= STATUSTEXT_LEN:
+            self.send(self.codec.mav.statustext_encode(severity, data))
+            return
+        self._text_id = self._text_id % 65535 + 1
+        chunks = [data[i:i + STATUSTEXT_LEN] for i in range(0, len(data), STATUSTEXT_LEN)]
+        for seq, chunk in enumerate(chunks):
+            self.send(self.codec.mav.statustext_encode(severity, chunk, self._text_id, seq))
 
     def custom_mode(self) -> int:
         return self.telemetry.custom_mode()
@@ -103,6 +114,9 @@ class MavlinkEndpoint:
             handler(msg)
 
     def _command(self, msg: MAVLinkMessage) -> None:
+        if msg.target_system == 0 and msg.command not in BROADCAST_COMMANDS:
+            self.ignored += 1  # PX4 evaluate_target_ok: a command must name this system
+            return
         answer = self.commands.execute(command_of(msg))
         self.send(self.codec.mav.command_ack_encode(msg.command, answer.result, 0, 0, msg.get_srcSystem(),
                                                     msg.get_srcComponent()))

@@ -103,6 +103,8 @@ class MissionRunner:
 
     def active(self, home: Home) -> Target | None:
         """The NAV_ item to fly now, after applying the DO_ items before it; None when finished."""
+        if self.finished:
+            return None
         for _ in range(4 * len(self.items) + 4):  # bound DO_JUMP loops without a NAV_ item
             if self.current >= len(self.items):
                 self.finished = True

@@ -4,8 +4,9 @@ The latest setpoint and its arrival time (simulation time) are kept; the stream 
 while a setpoint arrived within COM_OF_LOSS_T, which is both the requirement for switching to
 OFFBOARD and, when it lapses, the offboard-loss failsafe. Type-mask bits follow MAVLink
 POSITION_TARGET_TYPEMASK / ATTITUDE_TARGET_TYPEMASK: a set bit means "ignore this field".
-Frames: LOCAL_NED and BODY_NED (velocity and acceleration rotated by the heading), and their
-OFFSET variants (position relative to the current one), as PX4's mavlink receiver accepts.
+Frames: LOCAL_NED and BODY_NED (velocity and acceleration rotated by the heading; positions as
+LOCAL_NED, as MAVLink defines it), and their OFFSET variants (position relative to the current
+one, BODY_OFFSET's rotated by the heading).
 """
 
 from __future__ import annotations
@@ -94,9 +95,11 @@ def _position_setpoint(frame: int, mask: int, pos, vel, acc, yaw: float, yaw_rat
         raise OffboardError("setpoint ignores position, velocity and acceleration")
     if (frame in BODY_FRAMES or frame in OFFSET_FRAMES) and state is None:
         raise OffboardError("no vehicle state for a relative frame")
-    if frame in BODY_FRAMES:
+    if frame in BODY_FRAMES:  # velocity and acceleration by the heading; a position only as an offset
         c, s = math.cos(state.yaw), math.sin(state.yaw)
-        p, v, a = (_rotate_heading(x, c, s) for x in (p, v, a))
+        v, a = _rotate_heading(v, c, s), _rotate_heading(a, c, s)
+        if frame == mav.MAV_FRAME_BODY_OFFSET_NED:
+            p = _rotate_heading(p, c, s)
     if frame in OFFSET_FRAMES:
         p = tuple(p[k] + state.pos[k] if not math.isnan(p[k]) else NAN for k in range(3))
     yaw_sp = NAN if mask & YAW_IGNORE or not math.isfinite(yaw) else float(yaw)
@@ -105,9 +108,12 @@ def _position_setpoint(frame: int, mask: int, pos, vel, acc, yaw: float, yaw_rat
 
 
 def _rotate_heading(v: tuple[float, float, float], c: float, s: float) -> tuple[float, float, float]:
-    """Body-heading frame (x forward, y right, z down) to NED; NaN stays NaN."""
-    if math.isnan(v[0]) or math.isnan(v[1]):
+    """Body-heading frame (x forward, y right, z down) to NED; a vector with neither horizontal
+    component stays as it is, one with only one of them cannot be rotated."""
+    if math.isnan(v[0]) and math.isnan(v[1]):
         return v
+    if math.isnan(v[0]) or math.isnan(v[1]):
+        raise OffboardError("a body-frame setpoint needs both horizontal components")
     return (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
 
 

@@ -55,6 +55,7 @@ class Telemetry:
         self.fsw = fsw
         self.params = params
         self.send = send
+        self.defaults: dict[int, float] = dict(DEFAULT_STREAMS)  # what interval 0 restores
         self.intervals: dict[int, float] = dict(DEFAULT_STREAMS)
         self._next_due: dict[int, float] = {mid: 0.0 for mid in self.intervals}
         self.builders: dict[int, Callable[[], MAVLinkMessage | None]] = {
@@ -78,6 +79,7 @@ class Telemetry:
         """A message another part of the endpoint builds (MISSION_CURRENT), optionally streamed."""
         self.builders[mid] = builder
         if interval_s is not None:
+            self.defaults[mid] = interval_s
             self.intervals[mid] = interval_s
             self._next_due[mid] = 0.0
 
@@ -98,8 +100,8 @@ class Telemetry:
             self.intervals.pop(mid, None)
             self._next_due.pop(mid, None)
         elif interval_us == 0 or not math.isfinite(interval_us):
-            if mid in DEFAULT_STREAMS:
-                self.intervals[mid] = DEFAULT_STREAMS[mid]
+            if mid in self.defaults:
+                self.intervals[mid] = self.defaults[mid]
                 self._next_due.setdefault(mid, 0.0)
         elif interval_us > 0:
             self.intervals[mid] = max(interval_us * 1e-6, 0.004)

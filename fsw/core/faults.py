@@ -64,12 +64,12 @@ def parse_node(text: str) -> int:
         return ALL_NODES
     if name == HOMEBASE_NODE:
         return HOMEBASE_ID
-    number = sysid_of_cobot_node(name)
-    if number is None and name.isdigit():
-        number = int(name)
-    if number is None or not 1 <= number <= HOMEBASE_ID:
+    cobot = sysid_of_cobot_node(name)
+    if cobot is not None and 1 <= cobot <= MAX_COBOT_ID:
+        return cobot
+    if not (name.isdigit() and 1 <= int(name) <= HOMEBASE_ID):
         raise FaultError(f"unknown node {text!r}: use cobot-1..cobot-{MAX_COBOT_ID}, homebase, a system id or all")
-    return number
+    return int(name)
 
 
 def node_name(node: int) -> str:

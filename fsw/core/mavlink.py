@@ -77,7 +77,10 @@ class DatagramParser:
 def frame_target(msg: MAVLinkMessage) -> tuple[int, int]:
     """(target_system, target_component) of a message; 0 means broadcast (mavlink-router rules)."""
     fields = msg.fieldnames
-    system = getattr(msg, "target_system", 0) if "target_system" in fields else 0
+    if "target_system" in fields:
+        system = msg.target_system
+    else:  # MANUAL_CONTROL names its field `target`
+        system = msg.target if "target" in fields else 0
     component = getattr(msg, "target_component", 0) if "target_component" in fields else 0
     return system, component
 

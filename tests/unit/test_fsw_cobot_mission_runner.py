@@ -245,8 +245,6 @@ def test_finite_jump_loop_without_a_nav_item_ends():
     assert r.drain_reached() == [0, 0, 0, 0]
 
 
-@pytest.mark.xfail(strict=True, reason="active() walks the endless DO_JUMP loop again on every call after it "
-                                       "gave up, adding 4n+4 'reached' items each time (a MISSION_ITEM_REACHED flood)")
 def test_jump_loop_without_a_nav_item_stays_finished_quietly():
     r = MissionRunner()
     r.load([do(0, JUMP, p1=0, p2=-1)])

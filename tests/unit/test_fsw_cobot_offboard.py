@@ -120,15 +120,11 @@ def test_body_offset_at_an_oblique_heading(ob):
     assert same(sp.pos, (2 * math.cos(yaw), 2 * math.sin(yaw), 0.0))
 
 
-@pytest.mark.xfail(strict=True, reason="BODY_NED positions are rotated about the local origin; MAVLink: "
-                                       "'Same as MAV_FRAME_LOCAL_NED when used to represent position values'")
 def test_body_ned_position_is_a_local_ned_position(ob):
     sp = target(ob, VEL_IGNORE | ACC_IGNORE, BODY, state(yaw=EAST))
     assert same(sp.pos, POS)
 
 
-@pytest.mark.xfail(strict=True, reason="a body-frame vector with one horizontal component ignored is not rotated: "
-                                       "the forward velocity is flown as north")
 def test_body_frame_with_one_horizontal_component_is_not_flown_unrotated(ob):
     mask = POS_IGNORE | ACC_IGNORE | 0b010000  # vy ignored: forward and down velocity only
     try:

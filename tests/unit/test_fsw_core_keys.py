@@ -15,6 +15,7 @@ def test_default_swarm_layout():
     assert k.radio("homebase") == "ss/titan/radio/homebase"
     assert k.status("sim") == "ss/titan/status/sim"
     assert k.clock == "ss/titan/sim/clock"
+    assert k.sim_links == "ss/titan/sim/links"
 
 
 def test_other_swarm():

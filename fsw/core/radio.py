@@ -1,0 +1,792 @@
+"""The radio layer of a flight-software node: what a real mesh radio lets through, and relaying.
+
+Every node puts its transmissions on its own `radio/<node>` key (the air) and hears every other
+node's; this module decides what a node actually receives, and relays for the others. It is pure
+logic on simulation time (µs, passed in by the caller) with randomness from a seeded
+`random.Random`, so a run repeats exactly and tests need no process or network:
+
+- the mesh header in front of each payload (`encode_packet`, `decode_packet`, `HEADER`);
+- the simulator's propagation table (`LinkTable`, SS_RADIO_LINK) and what the injected faults
+  (`fsw.core.faults`, SS_LINK_FAULT) do to each link (`LinkFaults`);
+- the sender's queue at the channel rate (`RadioTx`) and the receiver's channel (`RadioRx`:
+  range, loss, partition, blackout, corruption, duplication, latency), with per-peer statistics
+  (`LinkStatsBook`, SS_LINK_STATS);
+- neighbour beacons, link-state flooding and ETX routes (`NeighbourTable`, `LinkStateDb`,
+  `Router`), tied together for the node wiring by `MeshNode`.
+
+Radio nodes are numbered by MAVLink system id (Cobot K is K, the homebase 200).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+import random
+import struct
+from collections import OrderedDict, deque
+from dataclasses import dataclass
+from typing import Iterable, NamedTuple
+
+from fsw.core.faults import (
+    BANDWIDTH, BLACKOUT, CORRUPTION, DUPLICATION, LATENCY, LOSS, PARTITION, Fault, FaultTable, describe,
+)
+from fsw.core.mavlink import Codec
+
+# --- the mesh header -------------------------------------------------------------------------------
+
+MAGIC = 0xA1  # high nibble 0xA: a mesh packet; low nibble: header version 1
+DATA = 1  # payload: one or more raw MAVLink frames
+BEACON = 2  # payload: the sender's neighbours and how well it hears them (`encode_beacon`)
+BROADCAST = 255  # as dst: every node; as next_hop: flood (every node relays once)
+SEQ_MASK = 0xFFFF
+
+# magic, kind, src, dst, tx, next_hop, seq, ttl, payload length (little-endian, 11 bytes)
+HEADER = struct.Struct("<BBBBBBHBH")
+_NEXT_HOP_AT = 5  # byte offset of next_hop, read by the sender's statistics without decoding
+
+
+class RadioError(ValueError):
+    """Bytes that are not a valid mesh packet; the message says what is wrong."""
+
+
+class Packet(NamedTuple):
+    """One mesh packet; `tx`, `next_hop` and `ttl` change at every hop, the rest never."""
+
+    kind: int
+    src: int  # the node that originated it
+    dst: int  # the node it is for, BROADCAST for every node
+    tx: int  # the node that transmitted this hop
+    next_hop: int  # the node that must relay it (unicast), BROADCAST to flood
+    seq: int  # per origin and kind: duplicate suppression and beacon loss
+    ttl: int  # hops it may still be relayed
+    payload: bytes
+
+
+def encode_packet(packet: Packet) -> bytes:
+    try:
+        header = HEADER.pack(MAGIC, *packet[:7], len(packet.payload))
+    except struct.error as exc:
+        raise RadioError(f"cannot encode {packet[:7]} with {len(packet.payload)} payload bytes: {exc}") from None
+    return header + packet.payload
+
+
+def decode_packet(data: bytes) -> Packet:
+    if len(data) < HEADER.size:
+        raise RadioError(f"short packet: {len(data)} bytes, the header alone is {HEADER.size}")
+    magic, kind, src, dst, tx, next_hop, seq, ttl, length = HEADER.unpack_from(data)
+    if magic != MAGIC:
+        raise RadioError(f"bad magic/version byte 0x{magic:02x} (expected 0x{MAGIC:02x})")
+    if kind not in (DATA, BEACON):
+        raise RadioError(f"unknown packet kind {kind}")
+    if length != len(data) - HEADER.size:
+        raise RadioError(f"header says {length} payload bytes, {len(data) - HEADER.size} present")
+    return Packet(kind, src, dst, tx, next_hop, seq, ttl, bytes(data[HEADER.size:]))
+
+
+def encode_beacon(ratios: dict[int, float]) -> bytes:
+    """Count, then (peer, delivery ratio in 1/255) per neighbour, sorted by peer."""
+    peers = sorted(ratios)[:255]
+    return bytes([len(peers), *(x for p in peers for x in (p, max(1, min(255, round(ratios[p] * 255)))))])
+
+
+def decode_beacon(payload: bytes) -> dict[int, float]:
+    if not payload or len(payload) != 1 + 2 * payload[0]:
+        raise RadioError(f"beacon of {len(payload)} bytes does not hold the neighbour count it starts with")
+    ratios = {payload[i]: payload[i + 1] / 255 for i in range(1, len(payload), 2)}
+    if 0 in ratios.values():
+        raise RadioError("beacon with a neighbour heard with ratio 0")
+    return ratios
+
+
+# --- the propagation table -------------------------------------------------------------------------
+
+NOMINAL_BANDWIDTH = 700_000  # bit/s of a link, the report's mesh experiment (DESIGN.md section 6)
+LINK_TIMEOUT_US = 2_000_000  # a table this old means the simulator stopped telling: no link then
+
+
+class Link(NamedTuple):
+    """One SS_RADIO_LINK entry (field names as in the dialect)."""
+
+    node_a: int
+    node_b: int
+    loss: float
+    bandwidth: int
+    range: float
+    distance: float
+    los: int
+    environment: int
+
+
+def _pair(a: int, b: int) -> tuple[int, int]:
+    return (a, b) if a < b else (b, a)
+
+
+class LinkTable:
+    """The simulator's latest propagation table: who hears whom and how well, both ways alike.
+
+    Each `update` replaces the whole table (a pair missing from it cannot hear each other)."""
+
+    def __init__(self, timeout_usec: int = LINK_TIMEOUT_US):
+        self.timeout_usec = timeout_usec
+        self._links: dict[tuple[int, int], Link] = {}
+        self._peers: dict[int, list[tuple[int, Link]]] = {}
+        self._time: int | None = None
+
+    def update(self, entries: Iterable, now: int) -> None:
+        """`entries`: SS_RADIO_LINK messages or `Link`-ordered tuples."""
+        links: dict[tuple[int, int], Link] = {}
+        for entry in entries:
+            link = Link(*entry) if isinstance(entry, tuple) else Link(*(getattr(entry, f) for f in Link._fields))
+            links[_pair(link.node_a, link.node_b)] = link
+        peers: dict[int, list[tuple[int, Link]]] = {}
+        for (a, b), link in links.items():
+            peers.setdefault(a, []).append((b, link))
+            peers.setdefault(b, []).append((a, link))
+        self._links, self._peers, self._time = links, peers, now
+
+    def _fresh(self, now: int) -> bool:
+        return self._time is not None and now - self._time <= self.timeout_usec
+
+    def link(self, a: int, b: int, now: int) -> Link | None:
+        return self._links.get(_pair(a, b)) if self._fresh(now) else None
+
+    def peers(self, node: int, now: int) -> list[tuple[int, Link]]:
+        """(peer, link) of every node in range of `node`."""
+        return self._peers.get(node, []) if self._fresh(now) else []
+
+
+# --- what the injected faults do to a link ---------------------------------------------------------
+
+class LinkEffect(NamedTuple):
+    """The faults acting on one link (or, asked with peer 0, on every link of a node)."""
+
+    cut: bool = False  # partition or blackout
+    loss: float = 0.0  # probability, on top of the link's own
+    latency_usec: float = 0.0
+    jitter_usec: float = 0.0  # uniform +-
+    bandwidth: float = math.inf  # bit/s cap
+    ber: float = 0.0  # probability per bit
+    duplication: float = 0.0  # probability that a frame arrives twice
+
+
+NO_EFFECT = LinkEffect()
+
+
+def _applies(fault: Fault, a: int, b: int) -> bool:
+    """Scope of `fsw.core.faults`: 0/0 every link, N/0 every link of N, A/B the link A-B."""
+    if not fault.node_a:
+        return True
+    if not fault.node_b:
+        return fault.node_a in (a, b)
+    return _pair(fault.node_a, fault.node_b) == _pair(a, b)
+
+
+class LinkFaults:
+    """The latest fault table (`ctl/faults`) as queries on links at a simulation time.
+
+    A fault whose `until_usec` has come no longer applies, whether or not the keeper has removed
+    it yet. Effects are cached per link until the table changes or a fault ends: with no fault a
+    query costs one comparison."""
+
+    def __init__(self, table: FaultTable | None = None):
+        self.update(table if table is not None else FaultTable())
+
+    def update(self, table: FaultTable) -> None:
+        self._set(list(table))
+
+    def _set(self, faults: list[tuple[int, Fault]]) -> None:
+        self._faults = faults
+        self._partitions = [{node: number for number, group in enumerate(f.groups, start=1) for node in group}
+                            for _, f in faults if f.kind == PARTITION]
+        self._next_end = min((f.until_usec for _, f in faults if f.until_usec), default=math.inf)
+        self._cache: dict[tuple[int, int], LinkEffect] = {}
+
+    def _active(self, now: int) -> list[tuple[int, Fault]]:
+        if now >= self._next_end:
+            self._set([(i, f) for i, f in self._faults if not f.until_usec or now < f.until_usec])
+        return self._faults
+
+    def effect(self, a: int, b: int, now: int) -> LinkEffect:
+        if not self._active(now):
+            return NO_EFFECT
+        key = _pair(a, b)
+        effect = self._cache.get(key)
+        if effect is None:
+            effect = self._cache[key] = self._compute(a, b)
+        return effect
+
+    def _compute(self, a: int, b: int) -> LinkEffect:
+        """Independent faults combine: losses as 1 - prod(1 - p), delays add, the lowest cap wins."""
+        keep = keep_bits = single = 1.0
+        latency = jitter = 0.0
+        bandwidth = math.inf
+        cut = bool(b) and any(groups.get(a, 0) != groups.get(b, 0) for groups in self._partitions)
+        for _, f in self._faults:
+            if f.kind == PARTITION or not _applies(f, a, b):
+                continue
+            if f.kind == LOSS:
+                keep *= 1.0 - f.value1 / 100.0
+            elif f.kind == LATENCY:
+                latency += f.value1 * 1000.0
+                jitter += f.value2 * 1000.0
+            elif f.kind == BANDWIDTH:
+                bandwidth = min(bandwidth, f.value1)
+            elif f.kind == BLACKOUT:
+                cut = True
+            elif f.kind == CORRUPTION:
+                keep_bits *= 1.0 - f.value1
+            elif f.kind == DUPLICATION:
+                single *= 1.0 - f.value1 / 100.0
+        return LinkEffect(cut, 1.0 - keep, latency, jitter, bandwidth, 1.0 - keep_bits, 1.0 - single)
+
+    def describe(self, now: int) -> list[str]:
+        """"#3 30% loss on ... until cleared" per active fault, for logs and the status table."""
+        return [f"#{fault_id} {describe(fault)}" for fault_id, fault in self._active(now)]
+
+
+# --- sending ---------------------------------------------------------------------------------------
+
+def channel_rate(node: int, links: LinkTable, faults: LinkFaults, now: int) -> float:
+    """Bit/s the node's channel carries: the slowest link to a node in range (a broadcast must reach
+    them all), the nominal rate with none in range, and never above a bandwidth fault."""
+    rates = [min(link.bandwidth, faults.effect(node, peer, now).bandwidth) for peer, link in links.peers(node, now)]
+    return min(rates) if rates else min(NOMINAL_BANDWIDTH, faults.effect(node, 0, now).bandwidth)
+
+
+class RadioTx:
+    """The send queues of one radio in simulation time.
+
+    Packets leave one after another, each when its airtime (bytes at the channel rate) has passed
+    after the previous one, so no more than the rate ever leaves. Control packets (beacons) go
+    before data, so routing survives a saturated channel. A packet that would overfill its queue
+    is dropped and counted, as a radio's buffer does."""
+
+    def __init__(self, queue_limit_bytes: int):
+        self.queue_limit_bytes = queue_limit_bytes
+        self._queues = (deque(), deque())  # control, data
+        self._bytes = [0, 0]
+        self._free_at = -math.inf  # when the channel finishes what it sent last
+        self.dropped = 0
+
+    def enqueue(self, packet: bytes, now: int, control: bool = False) -> bool:
+        """Queue a packet; False (and counted) when its queue has no room for it."""
+        i = 0 if control else 1
+        if self._bytes[i] + len(packet) > self.queue_limit_bytes:
+            self.dropped += 1
+            return False
+        if not self.queued:
+            self._free_at = max(self._free_at, now)  # an idle channel starts now, with no credit
+        self._queues[i].append(packet)
+        self._bytes[i] += len(packet)
+        return True
+
+    def due(self, now: int, rate_bps: float) -> list[bytes]:
+        """The packets whose transmission has ended by `now`, in order."""
+        out: list[bytes] = []
+        while rate_bps > 0:
+            i = 0 if self._queues[0] else 1
+            queue = self._queues[i]
+            if not queue:
+                break
+            end = self._free_at + len(queue[0]) * 8e6 / rate_bps
+            if end > now:
+                break
+            self._free_at = end
+            packet = queue.popleft()
+            self._bytes[i] -= len(packet)
+            out.append(packet)
+        return out
+
+    @property
+    def queued(self) -> int:
+        return len(self._queues[0]) + len(self._queues[1])
+
+    @property
+    def queued_bytes(self) -> int:
+        return self._bytes[0] + self._bytes[1]
+
+
+# --- statistics ------------------------------------------------------------------------------------
+
+STATS_WINDOW_US = 1_000_000
+
+
+class RateWindow:
+    """Bytes per second over the last `window_usec` of simulation time."""
+
+    __slots__ = ("window_usec", "_events", "_bytes")
+
+    def __init__(self, window_usec: int):
+        self.window_usec = window_usec
+        self._events: deque[tuple[int, int]] = deque()
+        self._bytes = 0
+
+    def add(self, now: int, count: int) -> None:
+        self._events.append((now, count))
+        self._bytes += count
+        self._trim(now)
+
+    def rate(self, now: int) -> float:
+        self._trim(now)
+        return self._bytes * 1e6 / self.window_usec
+
+    def _trim(self, now: int) -> None:
+        events, horizon = self._events, now - self.window_usec
+        while events and events[0][0] <= horizon:
+            self._bytes -= events.popleft()[1]
+
+
+class PeerStats:
+    """Counters of one peer as this node sees it."""
+
+    __slots__ = ("sent", "delivered", "lost", "tx", "rx")
+
+    def __init__(self, window_usec: int):
+        self.sent = self.delivered = self.lost = 0
+        self.tx = RateWindow(window_usec)
+        self.rx = RateWindow(window_usec)
+
+
+class LinkStats(NamedTuple):
+    """One SS_LINK_STATS row. The send queue is the node's, shared by all peers (one channel)."""
+
+    peer: int
+    sent: int
+    delivered: int
+    lost: int
+    queued: int
+    queue_dropped: int
+    tx_rate: float  # bytes/s
+    rx_rate: float  # bytes/s
+
+
+class LinkStatsBook:
+    """Per-peer counters of one radio, shared by its receiver and its sender."""
+
+    def __init__(self, window_usec: int = STATS_WINDOW_US):
+        self.window_usec = window_usec
+        self._peers: dict[int, PeerStats] = {}
+
+    def peer(self, peer: int) -> PeerStats:
+        stats = self._peers.get(peer)
+        if stats is None:
+            stats = self._peers[peer] = PeerStats(self.window_usec)
+        return stats
+
+    def rows(self, now: int, queued: int = 0, queue_dropped: int = 0) -> list[LinkStats]:
+        return [LinkStats(peer, s.sent, s.delivered, s.lost, queued, queue_dropped, s.tx.rate(now), s.rx.rate(now))
+                for peer, s in sorted(self._peers.items())]
+
+
+def encode_link_stats(codec: Codec, now: int, rows: Iterable[LinkStats]) -> bytes:
+    """SS_LINK_STATS frames of the node `codec.sysid`, one per peer."""
+    return codec.encode_all(
+        codec.mav.ss_link_stats_encode(now, codec.sysid, r.peer, r.sent, r.delivered, r.lost, min(r.queued, 0xFFFF),
+                                       r.queue_dropped, r.tx_rate, r.rx_rate)
+        for r in rows)
+
+
+# --- receiving -------------------------------------------------------------------------------------
+
+BASE_LATENCY_US = 1_000  # a radio's own per-hop delay (MAC and processing), on top of the airtime
+_MAX_BER = 1.0 - 1e-9  # log1p(-1) is undefined; this flips every bit all the same
+
+
+def flip_bits(data: bytes, ber: float, rng: random.Random) -> tuple[bytes, int]:
+    """`data` with each bit flipped with probability `ber`, and how many were flipped.
+
+    The gap to the next flipped bit is drawn geometrically: one draw per flip, not per bit."""
+    log_keep = math.log1p(-min(ber, _MAX_BER))
+    buf, bits, flips, pos = bytearray(data), len(data) * 8, 0, -1
+    while True:
+        pos += 1 + int(math.log(1.0 - rng.random()) / log_keep)
+        if pos >= bits:
+            return (bytes(buf) if flips else data), flips
+        buf[pos >> 3] ^= 1 << (pos & 7)
+        flips += 1
+
+
+class Delivery(NamedTuple):
+    due_usec: float
+    packet: Packet
+
+
+class RadioRx:
+    """The receiving end of one radio: per transmission heard on the air, whether and when it is
+    received, from the link table and the faults; and the per-peer statistics of what it heard."""
+
+    def __init__(self, node: int, seed: int, book: LinkStatsBook | None = None,
+                 base_latency_usec: float = BASE_LATENCY_US):
+        self.node = node
+        self.rng = random.Random(seed)
+        self.book = book if book is not None else LinkStatsBook()
+        self.base_latency_usec = base_latency_usec
+        self.malformed = 0
+        self._pending: list[tuple[float, int, Packet]] = []  # heap by due time, then arrival order
+        self._order = itertools.count()
+
+    def receive(self, data: bytes, now: int, links: LinkTable, faults: LinkFaults) -> list[Delivery]:
+        """Schedule what this node receives of one transmission (none, one, or a duplicate too)."""
+        try:
+            packet = decode_packet(data)
+        except RadioError:
+            self.malformed += 1
+            return []
+        tx = packet.tx
+        if tx == self.node:
+            return []  # our own transmission
+        peer = self.book.peer(tx)
+        link = links.link(tx, self.node, now)
+        effect = faults.effect(tx, self.node, now)
+        rng = self.rng
+        if link is None or effect.cut or rng.random() >= (1.0 - link.loss) * (1.0 - effect.loss):
+            peer.lost += 1
+            return []
+        if effect.ber:
+            payload, flips = flip_bits(packet.payload, effect.ber, rng)
+            if flips and packet.kind == BEACON:
+                peer.lost += 1  # a beacon carries no CRC of its own: a radio drops it whole
+                return []
+            packet = packet._replace(payload=payload)
+        peer.delivered += 1
+        peer.rx.add(now, len(data))
+        copies = 2 if effect.duplication and rng.random() < effect.duplication else 1
+        deliveries = []
+        for _ in range(copies):
+            delay = effect.latency_usec
+            if effect.jitter_usec:
+                delay += rng.uniform(-effect.jitter_usec, effect.jitter_usec)
+            due = now + self.base_latency_usec + max(0.0, delay)
+            heapq.heappush(self._pending, (due, next(self._order), packet))
+            deliveries.append(Delivery(due, packet))
+        return deliveries
+
+    def pending_due(self, now: int) -> list[Packet]:
+        """The received packets whose delivery time has come, by due time."""
+        pending, out = self._pending, []
+        while pending and pending[0][0] <= now:
+            out.append(heapq.heappop(pending)[2])
+        return out
+
+    def stats(self, now: int) -> list[LinkStats]:
+        return self.book.rows(now)
+
+
+# --- routing ---------------------------------------------------------------------------------------
+
+BEACON_WINDOW = 16  # beacons over which a neighbour's delivery ratio is measured
+_WINDOW_MASK = (1 << BEACON_WINDOW) - 1
+
+
+def _newer(seq: int, than: int) -> bool:
+    """Sequence-number order with wrap-around (RFC 1982 style, 16 bits)."""
+    return 0 < (seq - than) & SEQ_MASK < 0x8000
+
+
+def _prune(entries: dict, horizon: float) -> bool:
+    """Drop the entries last refreshed at or before `horizon`; True if any was."""
+    gone = [key for key, entry in entries.items() if entry.time <= horizon]
+    for key in gone:
+        del entries[key]
+    return bool(gone)
+
+
+class SeenSet:
+    """(kind, origin, seq) of flooded packets seen lately, so each is handled once.
+
+    Bounded in size and in age: a restarted node reuses its numbers, and they count as new again
+    after `window_usec`, which must outlast any delay in the mesh."""
+
+    def __init__(self, capacity: int = 8192, window_usec: int = 10_000_000):
+        self.capacity = capacity
+        self.window_usec = window_usec
+        self._seen: OrderedDict[tuple[int, int, int], int] = OrderedDict()
+
+    def first(self, key: tuple[int, int, int], now: int) -> bool:
+        """True the first time `key` is seen within the window (and remember it)."""
+        seen = self._seen
+        then = seen.get(key)
+        if then is not None and now - then < self.window_usec:
+            return False
+        seen[key] = now
+        seen.move_to_end(key)
+        horizon = now - self.window_usec
+        while len(seen) > self.capacity or next(iter(seen.values())) <= horizon:
+            seen.popitem(last=False)
+        return True
+
+
+class _Heard:
+    __slots__ = ("seq", "mask", "span", "time")
+
+    def __init__(self, seq: int, time: int):
+        self.seq, self.mask, self.span, self.time = seq, 1, 1, time
+
+    def ratio(self) -> float:
+        return self.mask.bit_count() / self.span
+
+
+class NeighbourTable:
+    """Nodes this one hears directly, each with the share of its last beacons that arrived: the
+    measured link quality that ETX needs. A neighbour silent for `timeout_usec` is gone."""
+
+    def __init__(self, timeout_usec: int):
+        self.timeout_usec = timeout_usec
+        self._heard: dict[int, _Heard] = {}
+        self.version = 0  # changes whenever a ratio or the set of neighbours does
+
+    def heard(self, peer: int, seq: int, now: int) -> None:
+        """A beacon of `peer` (number `seq`) arrived straight from it."""
+        h = self._heard.get(peer)
+        if h is None:
+            self._heard[peer] = _Heard(seq, now)
+            self.version += 1
+            return
+        if not _newer(seq, h.seq):
+            return  # a duplicate, or an old beacon delayed past a newer one
+        gap = (seq - h.seq) & SEQ_MASK
+        before = h.ratio()
+        h.mask = ((h.mask << min(gap, BEACON_WINDOW)) | 1) & _WINDOW_MASK
+        h.span = min(BEACON_WINDOW, h.span + gap)
+        h.seq, h.time = seq, now
+        if h.ratio() != before:
+            self.version += 1
+
+    def prune(self, now: int) -> None:
+        if _prune(self._heard, now - self.timeout_usec):
+            self.version += 1
+
+    def ratios(self) -> dict[int, float]:
+        return {peer: h.ratio() for peer, h in self._heard.items()}
+
+
+class _LinkState:
+    __slots__ = ("seq", "ratios", "time")
+
+    def __init__(self, seq: int, ratios: dict[int, float], time: int):
+        self.seq, self.ratios, self.time = seq, ratios, time
+
+
+class LinkStateDb:
+    """The latest neighbour list every other node flooded in its beacons, forgotten after
+    `timeout_usec` without a refresh (the node is gone or out of reach)."""
+
+    def __init__(self, timeout_usec: int):
+        self.timeout_usec = timeout_usec
+        self._states: dict[int, _LinkState] = {}
+        self.version = 0  # changes whenever what some node reports does
+
+    def update(self, origin: int, seq: int, ratios: dict[int, float], now: int) -> None:
+        old = self._states.get(origin)
+        if old is not None and not _newer(seq, old.seq):
+            return
+        self._states[origin] = _LinkState(seq, ratios, now)
+        if old is None or old.ratios != ratios:
+            self.version += 1
+
+    def reported(self, origin: int) -> dict[int, float]:
+        state = self._states.get(origin)
+        return state.ratios if state is not None else {}
+
+    def prune(self, now: int) -> None:
+        if _prune(self._states, now - self.timeout_usec):
+            self.version += 1
+
+
+class Router:
+    """Next hops by Dijkstra over the link-state graph, cost ETX = 1 / (d_f d_r) per link.
+
+    A link is an edge only when each end reports hearing the other (no acknowledgements travel,
+    but a route must work both ways). Routes are recomputed only after a table changed."""
+
+    def __init__(self, node: int, neighbours: NeighbourTable, lsdb: LinkStateDb):
+        self.node = node
+        self.neighbours = neighbours
+        self.lsdb = lsdb
+        self._versions: tuple[int, int] | None = None
+        self._next: dict[int, int] = {}
+
+    def next_hop(self, dst: int) -> int | None:
+        versions = (self.neighbours.version, self.lsdb.version)
+        if versions != self._versions:
+            self._next, self._versions = self._compute(), versions
+        return self._next.get(dst)
+
+    def _compute(self) -> dict[int, int]:
+        own = self.neighbours.ratios()
+
+        def reported(n: int) -> dict[int, float]:
+            return own if n == self.node else self.lsdb.reported(n)
+
+        best = {self.node: 0.0}
+        first: dict[int, int] = {}
+        heap = [(0.0, self.node, self.node)]
+        while heap:
+            cost, n, hop = heapq.heappop(heap)
+            if n in first or cost > best[n]:
+                continue
+            if n != self.node:
+                first[n] = hop
+            for m, forward in reported(n).items():
+                back = reported(m).get(n)
+                if not back or m == self.node or m in first:
+                    continue
+                c = cost + 1.0 / (forward * back)
+                if c < best.get(m, math.inf):
+                    best[m] = c
+                    heapq.heappush(heap, (c, m, m if n == self.node else hop))
+        return first
+
+
+# --- one node's mesh -------------------------------------------------------------------------------
+
+DEFAULT_QUEUE_BYTES = 64_000  # 0.7 s at the nominal rate
+BEACON_PERIOD_US = 1_000_000
+MAX_HOPS = 16
+EXPIRY_BEACONS = 4  # a neighbour or a link state not refreshed for this many beacon periods is gone
+
+
+@dataclass
+class MeshCounters:
+    """What the mesh itself dropped or rerouted (the links' losses are in the LinkStats)."""
+
+    duplicates: int = 0  # flooded packets suppressed as seen before
+    hop_limit: int = 0  # unicast packets for another node with no hop left
+    flooded: int = 0  # unicast packets flooded for want of a route
+    bad_beacons: int = 0
+
+
+class MeshNode:
+    """One node's radio mesh: originates, receives, relays and routes, on simulation time.
+
+    DATA rules: unicast (next_hop a node) is relayed by that node toward dst with ttl - 1; flood
+    (next_hop BROADCAST: dst BROADCAST, or no route known yet) is relayed once by every node while
+    ttl > 0 and delivered where dst matches. Floods are suppressed by (kind, origin, seq); unicast
+    is not, so a DUPLICATION fault on a route reaches the application as it would by radio.
+    BEACONs go out every `beacon_period_usec` and are flooded to build every node's link state."""
+
+    def __init__(self, node: int, seed: int, links: LinkTable, faults: LinkFaults, *,
+                 queue_limit_bytes: int = DEFAULT_QUEUE_BYTES, beacon_period_usec: int = BEACON_PERIOD_US,
+                 max_hops: int = MAX_HOPS, base_latency_usec: float = BASE_LATENCY_US):
+        self.node = node
+        self.links = links
+        self.faults = faults
+        self.book = LinkStatsBook()
+        self.rx = RadioRx(node, seed, self.book, base_latency_usec)
+        self.tx = RadioTx(queue_limit_bytes)
+        expiry = EXPIRY_BEACONS * beacon_period_usec
+        self.neighbours = NeighbourTable(expiry)
+        self.lsdb = LinkStateDb(expiry)
+        self.router = Router(node, self.neighbours, self.lsdb)
+        self.seen = SeenSet()
+        self.counters = MeshCounters()
+        self.beacon_period_usec = beacon_period_usec
+        self.max_hops = max_hops
+        self._seq = {DATA: 0, BEACON: 0}
+        self._next_beacon = -math.inf
+
+    def send(self, frames: bytes, dst: int, now: int) -> bool:
+        """Originate a DATA packet for `dst` (BROADCAST for all); False if the queue dropped it."""
+        hop = BROADCAST if dst == BROADCAST else self._route(dst)
+        return self.tx.enqueue(encode_packet(Packet(DATA, self.node, dst, self.node, hop, self._next_seq(DATA),
+                                                    self.max_hops, frames)), now)
+
+    def on_air(self, data: bytes, now: int) -> list[bytes]:
+        """Hear one transmission; the payloads delivered to this node by `now`."""
+        self.rx.receive(data, now, self.links, self.faults)
+        return self.arrivals(now)
+
+    def arrivals(self, now: int) -> list[bytes]:
+        """Payloads for this node whose delivery time has come (latency); relays are queued."""
+        out = []
+        for packet in self.rx.pending_due(now):
+            payload = self._handle(packet, now)
+            if payload is not None:
+                out.append(payload)
+        return out
+
+    def tick(self, now: int) -> list[bytes]:
+        """The packets to put on the air now: beacons, relays and originated traffic at the channel rate."""
+        if now >= self._next_beacon:
+            self._next_beacon = now + self.beacon_period_usec
+            self.neighbours.prune(now)
+            self.lsdb.prune(now)
+            beacon = Packet(BEACON, self.node, BROADCAST, self.node, BROADCAST, self._next_seq(BEACON),
+                            self.max_hops, encode_beacon(self.neighbours.ratios()))
+            self.tx.enqueue(encode_packet(beacon), now, control=True)
+        sent = self.tx.due(now, channel_rate(self.node, self.links, self.faults, now))
+        for packet in sent:
+            self._count_sent(packet, now)
+        return sent
+
+    def stats(self, now: int) -> list[LinkStats]:
+        return self.book.rows(now, self.tx.queued, self.tx.dropped)
+
+    def _next_seq(self, kind: int) -> int:
+        seq = self._seq[kind]
+        self._seq[kind] = (seq + 1) & SEQ_MASK
+        return seq
+
+    def _route(self, dst: int) -> int:
+        hop = self.router.next_hop(dst)
+        if hop is None:
+            self.counters.flooded += 1
+            return BROADCAST
+        return hop
+
+    def _handle(self, p: Packet, now: int) -> bytes | None:
+        if p.src == self.node:
+            return None  # our own packet, relayed back to us
+        if p.kind == BEACON:
+            self._on_beacon(p, now)
+            return None
+        if p.next_hop == BROADCAST:
+            return self._on_flood(p, now)
+        if p.next_hop != self.node:
+            return None  # overheard: unicast for another relay
+        if p.dst == self.node:
+            return p.payload
+        if p.ttl == 0:
+            self.counters.hop_limit += 1
+        else:
+            self._relay(p, self._route(p.dst), now)
+        return None
+
+    def _on_flood(self, p: Packet, now: int) -> bytes | None:
+        if not self._first(p, now):
+            return None
+        if p.dst != self.node and p.ttl:
+            self._relay(p, BROADCAST, now)
+        return p.payload if p.dst in (BROADCAST, self.node) else None
+
+    def _on_beacon(self, p: Packet, now: int) -> None:
+        if p.tx == p.src:
+            self.neighbours.heard(p.src, p.seq, now)
+        if not self._first(p, now):
+            return
+        try:
+            ratios = decode_beacon(p.payload)
+        except RadioError:
+            self.counters.bad_beacons += 1
+            return
+        self.lsdb.update(p.src, p.seq, ratios, now)
+        if p.ttl:
+            self._relay(p, BROADCAST, now, control=True)
+
+    def _first(self, p: Packet, now: int) -> bool:
+        if self.seen.first((p.kind, p.src, p.seq), now):
+            return True
+        self.counters.duplicates += 1
+        return False
+
+    def _relay(self, p: Packet, next_hop: int, now: int, control: bool = False) -> None:
+        self.tx.enqueue(encode_packet(p._replace(tx=self.node, next_hop=next_hop, ttl=p.ttl - 1)), now, control)
+
+    def _count_sent(self, packet: bytes, now: int) -> None:
+        hop = packet[_NEXT_HOP_AT]
+        peers = [peer for peer, _ in self.links.peers(self.node, now)] if hop == BROADCAST else [hop]
+        for peer in peers:
+            stats = self.book.peer(peer)
+            stats.sent += 1
+            stats.tx.add(now, len(packet))

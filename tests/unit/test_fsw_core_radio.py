@@ -1,0 +1,635 @@
+"""Radio layer: mesh header, link table, faults, bandwidth queue, receiver channel, mesh routing,
+and a small simulated air stepping simulation time across several nodes."""
+
+import random
+from collections import deque
+
+import pytest
+
+from fsw.core.faults import (
+    BANDWIDTH, BLACKOUT, CORRUPTION, DUPLICATION, LATENCY, LOSS, PARTITION, Fault, FaultTable, decode_table,
+    encode_table,
+)
+from fsw.core.mavlink import Codec, DatagramParser, mav
+from fsw.core.radio import (
+    BEACON, BROADCAST, DATA, HEADER, MAGIC, NOMINAL_BANDWIDTH, LinkFaults, LinkStateDb, LinkTable, MeshNode,
+    NeighbourTable, Packet, RadioError, RadioRx, RadioTx, Router, SeenSet, channel_rate, decode_beacon, decode_packet,
+    encode_beacon, encode_link_stats, encode_packet, flip_bits,
+)
+
+HB = 200  # the homebase's radio node
+
+
+def entry(a, b, loss=0.0, bandwidth=NOMINAL_BANDWIDTH):
+    """A link-table tuple in `Link` order: a, b, loss, bandwidth, range, distance, los, environment."""
+    return (a, b, loss, bandwidth, 60.0, 20.0, 1, mav.SS_RADIO_ENV_OPEN)
+
+
+def link_table(*entries, now=0):
+    table = LinkTable()
+    table.update(entries, now)
+    return table
+
+
+def link_faults(*faults):
+    table = FaultTable()
+    for fault in faults:
+        table.add(fault)
+    return LinkFaults(table)
+
+
+def data(tx=1, src=None, dst=2, next_hop=None, seq=0, ttl=8, payload=b"\x55" * 289, kind=DATA):
+    src = tx if src is None else src
+    next_hop = dst if next_hop is None else next_hop
+    return encode_packet(Packet(kind, src, dst, tx, next_hop, seq, ttl, payload))
+
+
+def heartbeat(codec):
+    return codec.encode(codec.mav.heartbeat_encode(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, 0, 0, 0))
+
+
+# --- mesh header -----------------------------------------------------------------------------------
+
+def test_header_round_trip():
+    p = Packet(DATA, 7, HB, 3, 5, 0xBEEF, 9, b"frames")
+    raw = encode_packet(p)
+    assert len(raw) == HEADER.size + 6 == 17
+    assert decode_packet(raw) == p
+
+
+def test_header_layout():
+    raw = encode_packet(Packet(BEACON, 1, 255, 2, 255, 0x0102, 3, b"\x00"))
+    assert raw == bytes([MAGIC, BEACON, 1, 255, 2, 255, 0x02, 0x01, 3, 1, 0, 0])
+
+
+@pytest.mark.parametrize("raw, problem", [
+    (b"", "short"),
+    (bytes([MAGIC, DATA, 1, 2, 1, 2, 0, 0, 8, 0]), "short"),
+    (bytes([0xFD, DATA, 1, 2, 1, 2, 0, 0, 8, 0, 0]), "magic"),
+    (bytes([MAGIC, 9, 1, 2, 1, 2, 0, 0, 8, 0, 0]), "kind"),
+    (bytes([MAGIC, DATA, 1, 2, 1, 2, 0, 0, 8, 2, 0, 0x41]), "payload bytes"),
+    (bytes([MAGIC, DATA, 1, 2, 1, 2, 0, 0, 8, 0, 0, 0x41]), "payload bytes"),
+])
+def test_malformed_packets(raw, problem):
+    with pytest.raises(RadioError, match=problem):
+        decode_packet(raw)
+
+
+@pytest.mark.parametrize("packet", [
+    Packet(DATA, 256, 1, 1, 1, 0, 1, b""),
+    Packet(DATA, 1, 1, 1, 1, 0x10000, 1, b""),
+    Packet(DATA, 1, 1, 1, 1, 0, -1, b""),
+    Packet(DATA, 1, 1, 1, 1, 0, 1, bytes(0x10000)),
+])
+def test_encode_rejects_out_of_range_fields(packet):
+    with pytest.raises(RadioError):
+        encode_packet(packet)
+
+
+def test_malformed_packet_is_counted_never_raised():
+    rx = RadioRx(2, seed=1)
+    table = link_table(entry(1, 2))
+    for junk in (b"", b"\xfd\x09garbage", data()[:-1]):
+        assert rx.receive(junk, 0, table, LinkFaults()) == []
+    assert rx.malformed == 3
+    assert rx.stats(0) == []
+
+
+def test_beacon_round_trip():
+    ratios = {3: 1.0, 1: 0.5, 200: 1 / 255}
+    decoded = decode_beacon(encode_beacon(ratios))
+    assert list(decoded) == [1, 3, 200]
+    assert decoded == pytest.approx(ratios, abs=0.5 / 255)
+    assert decode_beacon(encode_beacon({})) == {}
+
+
+@pytest.mark.parametrize("payload", [b"", b"\x02\x01\xff", b"\x01\x01\x00"])
+def test_malformed_beacons(payload):
+    with pytest.raises(RadioError):
+        decode_beacon(payload)
+
+
+# --- link table ------------------------------------------------------------------------------------
+
+def test_link_lookup_is_symmetric_and_missing_pairs_do_not_hear():
+    table = link_table(entry(1, 2, loss=0.1), entry(3, 2))
+    assert table.link(2, 1, 0).loss == pytest.approx(0.1)
+    assert table.link(1, 2, 0) is table.link(2, 1, 0)
+    assert table.link(1, 3, 0) is None
+    assert sorted(peer for peer, _ in table.peers(2, 0)) == [1, 3]
+    assert table.peers(9, 0) == []
+
+
+def test_link_table_from_ss_radio_link_frames():
+    codec = Codec(251, 1)
+    raw = codec.encode(codec.mav.ss_radio_link_encode(5, 4, HB, 0, mav.SS_RADIO_ENV_CAVE, 35.0, 60.0, 0.25, 500_000))
+    table = LinkTable()
+    table.update(DatagramParser().parse(raw), now=5)
+    link = table.link(HB, 4, 5)
+    assert (link.bandwidth, link.los, link.environment) == (500_000, 0, mav.SS_RADIO_ENV_CAVE)
+    assert (link.distance, link.range, link.loss) == pytest.approx((35.0, 60.0, 0.25))
+
+
+def test_stale_table_means_no_link():
+    table = link_table(entry(1, 2), now=1_000_000)
+    assert table.link(1, 2, 3_000_000) is not None
+    assert table.link(1, 2, 3_000_001) is None
+    assert table.peers(1, 3_000_001) == []
+    assert LinkTable().link(1, 2, 0) is None
+
+
+def test_update_replaces_the_whole_table():
+    table = link_table(entry(1, 2), entry(2, 3))
+    table.update([entry(2, 3)], now=10)
+    assert table.link(1, 2, 10) is None and table.link(2, 3, 10) is not None
+
+
+# --- faults ----------------------------------------------------------------------------------------
+
+def test_no_fault_no_effect():
+    effect = LinkFaults().effect(1, 2, 0)
+    assert not effect.cut and effect.loss == 0 and effect.bandwidth == float("inf")
+
+
+def test_fault_scopes():
+    faults = link_faults(Fault(LOSS, value1=10.0), Fault(LOSS, 3, value1=20.0), Fault(LOSS, 3, 4, value1=50.0))
+    assert faults.effect(1, 2, 0).loss == pytest.approx(0.1)
+    assert faults.effect(2, 3, 0).loss == pytest.approx(1 - 0.9 * 0.8)
+    assert faults.effect(4, 3, 0).loss == pytest.approx(1 - 0.9 * 0.8 * 0.5)
+    assert faults.effect(4, 5, 0).loss == pytest.approx(0.1)
+
+
+def test_fault_values():
+    faults = link_faults(Fault(LATENCY, value1=200.0, value2=50.0), Fault(LATENCY, 1, value1=10.0),
+                         Fault(BANDWIDTH, 1, value1=9600.0), Fault(BANDWIDTH, value1=64000.0),
+                         Fault(CORRUPTION, 1, 2, value1=1e-3), Fault(DUPLICATION, value1=25.0))
+    e = faults.effect(2, 1, 0)
+    assert (e.latency_usec, e.jitter_usec, e.bandwidth) == pytest.approx((210_000, 50_000, 9600))
+    assert (e.ber, e.duplication) == pytest.approx((1e-3, 0.25))
+    e = faults.effect(2, 3, 0)
+    assert (e.latency_usec, e.bandwidth, e.ber) == pytest.approx((200_000, 64000, 0))
+    assert faults.effect(1, 0, 0).bandwidth == pytest.approx(9600)
+
+
+def test_partition_cuts_links_between_groups():
+    faults = link_faults(Fault(PARTITION, groups=((HB, 1), (2, 3))))
+    assert not faults.effect(HB, 1, 0).cut and not faults.effect(3, 2, 0).cut
+    assert faults.effect(1, 2, 0).cut and faults.effect(3, HB, 0).cut
+    assert faults.effect(4, HB, 0).cut and faults.effect(4, 2, 0).cut  # not listed: group 0
+    assert not faults.effect(4, 5, 0).cut
+
+
+def test_blackout_cuts_every_link_of_the_node():
+    faults = link_faults(Fault(BLACKOUT, 2))
+    assert faults.effect(1, 2, 0).cut and faults.effect(2, HB, 0).cut
+    assert not faults.effect(1, HB, 0).cut
+
+
+def test_fault_ends_at_until_usec():
+    faults = link_faults(Fault(LOSS, value1=50.0, until_usec=1_000_000), Fault(BLACKOUT, 3))
+    assert faults.effect(1, 2, 999_999).loss == pytest.approx(0.5)
+    assert faults.effect(1, 2, 1_000_000).loss == 0
+    assert faults.describe(1_000_000) == ["#2 blackout of cobot-3 until cleared"]
+
+
+def test_describe_active_faults():
+    faults = link_faults(Fault(LOSS, 1, HB, value1=30.0, until_usec=42_000_000), Fault(PARTITION, groups=((1,), (2,))))
+    assert faults.describe(0) == ["#1 30% loss on cobot-1-homebase until t=42.0 s",
+                                  "#2 partition cobot-1 | cobot-2 until cleared"]
+
+
+def test_faults_from_ss_link_fault_frames():
+    table = FaultTable()
+    table.add(Fault(LOSS, 1, value1=40.0))
+    table.add(Fault(PARTITION, groups=((1, 2), (3,))))
+    codec = Codec(255, 190)
+    faults = LinkFaults(decode_table(DatagramParser().parse(encode_table(codec, table))))
+    assert faults.effect(1, 2, 0).loss == pytest.approx(0.4)
+    assert faults.effect(2, 3, 0).cut and not faults.effect(1, 2, 0).cut
+    faults.update(FaultTable())
+    assert faults.effect(2, 3, 0) == LinkFaults().effect(2, 3, 0)
+
+
+# --- sender: the bandwidth queue -------------------------------------------------------------------
+
+def test_queue_releases_in_order_at_the_channel_rate():
+    tx = RadioTx(queue_limit_bytes=10_000)
+    packets = [bytes([i]) * 100 for i in range(5)]  # 100 bytes at 80 kbit/s: 10 ms each
+    for p in packets:
+        assert tx.enqueue(p, 0)
+    assert tx.due(9_999, 80_000) == []
+    assert tx.due(10_000, 80_000) == packets[:1]
+    assert tx.due(35_000, 80_000) == packets[1:3]
+    assert tx.queued == 2 and tx.queued_bytes == 200
+    assert tx.due(1_000_000, 80_000) == packets[3:]
+    assert tx.queued == 0
+
+
+def test_idle_channel_gives_no_burst_credit():
+    tx = RadioTx(queue_limit_bytes=10_000)
+    tx.enqueue(b"a" * 100, 0)
+    assert len(tx.due(10_000, 80_000)) == 1
+    tx.enqueue(b"b" * 100, 5_000_000)
+    tx.enqueue(b"c" * 100, 5_000_000)
+    assert tx.due(5_010_000, 80_000) == [b"b" * 100]
+    assert tx.due(5_020_000, 80_000) == [b"c" * 100]
+
+
+def test_full_queue_drops_and_counts():
+    tx = RadioTx(queue_limit_bytes=250)
+    assert tx.enqueue(b"x" * 100, 0) and tx.enqueue(b"y" * 100, 0)
+    assert not tx.enqueue(b"z" * 100, 0)
+    assert not tx.enqueue(b"w" * 251, 0)
+    assert tx.enqueue(b"v" * 50, 0)
+    assert (tx.dropped, tx.queued, tx.queued_bytes) == (2, 3, 250)
+    assert tx.due(10**9, 80_000) == [b"x" * 100, b"y" * 100, b"v" * 50]
+
+
+def test_control_packets_go_first():
+    tx = RadioTx(queue_limit_bytes=1_000)
+    tx.enqueue(b"d1", 0)
+    tx.enqueue(b"d2", 0)
+    tx.enqueue(b"beacon", 0, control=True)
+    assert tx.due(10**6, 80_000) == [b"beacon", b"d1", b"d2"]
+
+
+def test_throughput_never_exceeds_the_rate():
+    tx = RadioTx(queue_limit_bytes=100_000)
+    released = 0
+    for step in range(1, 251):  # one second at 250 Hz, the queue kept full
+        while tx.queued_bytes < 5_000:
+            tx.enqueue(b"p" * 300, step * 4000)
+        released += sum(map(len, tx.due(step * 4000, 100_000)))
+    assert 0.95 * 12_500 < released <= 12_500
+
+
+def test_channel_rate():
+    links = link_table(entry(1, 2, bandwidth=500_000), entry(1, 3, bandwidth=300_000), entry(2, 3))
+    assert channel_rate(1, links, LinkFaults(), 0) == 300_000
+    assert channel_rate(9, links, LinkFaults(), 0) == NOMINAL_BANDWIDTH
+    assert channel_rate(1, links, link_faults(Fault(BANDWIDTH, 1, 2, value1=9600.0)), 0) == pytest.approx(9600)
+    assert channel_rate(9, links, link_faults(Fault(BANDWIDTH, 9, value1=1200.0)), 0) == pytest.approx(1200)
+    assert channel_rate(2, links, link_faults(Fault(BANDWIDTH, 1, value1=1200.0)), 0) == pytest.approx(1200)
+
+
+# --- receiver: the channel -------------------------------------------------------------------------
+
+def received(rx, frames, now, links, faults):
+    """How many of `frames` transmissions were received (deliveries, duplicates counted)."""
+    return sum(len(rx.receive(data(seq=i), now, links, faults)) for i in range(frames))
+
+
+def test_out_of_range_is_lost():
+    rx = RadioRx(2, seed=1)
+    assert received(rx, 10, 0, link_table(entry(1, 3)), LinkFaults()) == 0
+    assert rx.stats(0)[0][:4] == (1, 0, 0, 10)
+
+
+def test_own_transmission_is_not_heard():
+    rx = RadioRx(1, seed=1)
+    assert rx.receive(data(tx=1), 0, link_table(entry(1, 2)), LinkFaults()) == []
+    assert rx.stats(0) == []
+
+
+def test_link_loss_statistics():
+    rx = RadioRx(2, seed=42)
+    got = received(rx, 5000, 0, link_table(entry(1, 2, loss=0.3)), LinkFaults())
+    assert abs(1 - got / 5000 - 0.3) < 0.03
+    stats = rx.stats(0)[0]
+    assert (stats.delivered, stats.lost) == (got, 5000 - got)
+
+
+def test_link_and_fault_loss_combine():
+    rx = RadioRx(2, seed=7)
+    got = received(rx, 5000, 0, link_table(entry(1, 2, loss=0.2)), link_faults(Fault(LOSS, value1=25.0)))
+    assert abs(1 - got / 5000 - (1 - 0.8 * 0.75)) < 0.03
+
+
+def test_same_seed_same_losses():
+    links = link_table(entry(1, 2, loss=0.5))
+    a, b, c = RadioRx(2, seed=3), RadioRx(2, seed=3), RadioRx(2, seed=4)
+    pattern = [[len(rx.receive(data(seq=i), 0, links, LinkFaults())) for i in range(200)] for rx in (a, b, c)]
+    assert pattern[0] == pattern[1] != pattern[2]
+
+
+@pytest.mark.parametrize("fault", [Fault(PARTITION, groups=((1,), (2,))), Fault(BLACKOUT, 1), Fault(BLACKOUT, 2)])
+def test_partition_and_blackout_cut(fault):
+    rx = RadioRx(2, seed=1)
+    assert received(rx, 20, 0, link_table(entry(1, 2)), link_faults(fault)) == 0
+    assert rx.stats(0)[0].lost == 20
+
+
+def test_blackout_of_another_node_does_not_cut():
+    rx = RadioRx(2, seed=1)
+    assert received(rx, 20, 0, link_table(entry(1, 2)), link_faults(Fault(BLACKOUT, 3))) == 20
+
+
+def test_latency_delays_delivery_in_order():
+    rx = RadioRx(2, seed=1, base_latency_usec=1_000)
+    links, faults = link_table(entry(1, 2)), link_faults(Fault(LATENCY, value1=100.0))
+    for i in range(10):
+        rx.receive(data(seq=i), 0, links, faults)
+    assert rx.pending_due(100_999) == []
+    assert [p.seq for p in rx.pending_due(101_000)] == list(range(10))
+    assert rx.pending_due(10**9) == []
+
+
+def test_jitter_spreads_and_reorders_by_due_time():
+    rx = RadioRx(2, seed=5, base_latency_usec=0)
+    links, faults = link_table(entry(1, 2)), link_faults(Fault(LATENCY, value1=100.0, value2=50.0))
+    due = {d.packet.seq: d.due_usec for i in range(200) for d in rx.receive(data(seq=i), 0, links, faults)}
+    assert 50_000 <= min(due.values()) < 55_000 and 145_000 < max(due.values()) <= 150_000
+    order = [p.seq for p in rx.pending_due(75_000)] + [p.seq for p in rx.pending_due(10**6)]
+    assert order == sorted(due, key=due.get)
+    assert order != sorted(order)
+
+
+def test_corruption_flips_bits_and_the_crc_catches_it():
+    codec = Codec(1, 1)
+    frame = heartbeat(codec)
+    rx = RadioRx(2, seed=11)
+    links, faults = link_table(entry(1, 2)), link_faults(Fault(CORRUPTION, value1=0.005))
+    for i in range(200):
+        rx.receive(data(seq=i, payload=frame), 0, links, faults)
+    payloads = [p.payload for p in rx.pending_due(10**6)]
+    corrupted = [p for p in payloads if p != frame]
+    assert len(payloads) == 200 and 50 < len(corrupted) < 150  # 1 - 0.995^(8*21) = 57 %
+    parser = DatagramParser()
+    assert all(parser.parse(p) == [] for p in corrupted)
+    assert parser.dropped >= len(corrupted)
+    assert all(len(parser.parse(p)) == 1 for p in payloads if p == frame)
+
+
+def test_flip_bits_rate():
+    rng = random.Random(1)
+    data_in = bytes(10_000)
+    out, flips = flip_bits(data_in, 0.01, rng)
+    assert sum(bin(b).count("1") for b in out) == flips
+    assert abs(flips - 800) < 4 * 800 ** 0.5
+    assert flip_bits(data_in, 1.0, rng) == (b"\xff" * 10_000, 80_000)
+
+
+def test_corrupted_beacon_is_lost():
+    rx = RadioRx(2, seed=1)
+    beacon = data(kind=BEACON, dst=BROADCAST, payload=encode_beacon({1: 1.0, 3: 0.5}))
+    assert rx.receive(beacon, 0, link_table(entry(1, 2)), link_faults(Fault(CORRUPTION, value1=0.5))) == []
+    assert rx.stats(0)[0].lost == 1
+
+
+def test_duplication():
+    links = link_table(entry(1, 2))
+    assert received(RadioRx(2, seed=1), 100, 0, links, link_faults(Fault(DUPLICATION, value1=100.0))) == 200
+    got = received(RadioRx(2, seed=2), 5000, 0, links, link_faults(Fault(DUPLICATION, value1=30.0)))
+    assert abs(got / 5000 - 1.3) < 0.03
+
+
+def test_receive_rate_and_ss_link_stats():
+    rx = RadioRx(2, seed=1)
+    links = link_table(entry(1, 2))
+    for i in range(10):
+        rx.receive(data(seq=i), i * 100_000, links, LinkFaults())
+    row = rx.stats(950_000)[0]
+    assert row.rx_rate == pytest.approx(10 * 300)
+    assert rx.stats(1_450_000)[0].rx_rate == pytest.approx(5 * 300)  # 500 ms .. 900 ms still in the window
+    codec = Codec(2, 1)
+    msg, = DatagramParser().parse(encode_link_stats(codec, 950_000, [row._replace(queued=70_000)]))
+    assert msg.get_msgId() == mav.MAVLINK_MSG_ID_SS_LINK_STATS
+    assert (msg.node, msg.peer, msg.delivered, msg.lost, msg.queued) == (2, 1, 10, 0, 0xFFFF)
+    assert msg.rx_rate == pytest.approx(3000)
+
+
+# --- mesh: duplicate suppression, hop limit, neighbours ---------------------------------------------
+
+def mesh(node, *entries, faults=None, **kwargs):
+    return MeshNode(node, node, link_table(*entries), faults or LinkFaults(), base_latency_usec=0, **kwargs)
+
+
+def transmitted(node, now):
+    """What `node` puts on the air by `now`, decoded, without its beacons."""
+    return [p for p in map(decode_packet, node.tick(now)) if p.kind == DATA]
+
+
+def test_flood_is_delivered_and_relayed_once():
+    m = mesh(2, entry(1, 2), entry(2, 3))
+    flood = data(tx=1, dst=BROADCAST, seq=7, ttl=3, payload=b"hello")
+    assert m.on_air(flood, 0) == [b"hello"]
+    assert m.on_air(flood, 10) == []
+    assert m.counters.duplicates == 1
+    relayed, = transmitted(m, 100_000)
+    assert (relayed.src, relayed.tx, relayed.next_hop, relayed.ttl) == (1, 2, BROADCAST, 2)
+    assert m.on_air(data(tx=3, src=1, dst=BROADCAST, seq=8, ttl=2, payload=b"next"), 20) == [b"next"]
+
+
+def test_flood_at_ttl_zero_is_delivered_not_relayed():
+    m = mesh(2, entry(1, 2), entry(2, 3))
+    assert m.on_air(data(tx=1, dst=BROADCAST, ttl=0, payload=b"last"), 0) == [b"last"]
+    assert transmitted(m, 100_000) == []
+
+
+def test_own_packet_relayed_back_is_ignored():
+    m = mesh(2, entry(1, 2))
+    assert m.on_air(data(tx=1, src=2, dst=BROADCAST), 0) == []
+    assert m.counters.duplicates == 0
+
+
+def test_seen_set_is_bounded_in_size_and_age():
+    seen = SeenSet(capacity=3, window_usec=1000)
+    assert all(seen.first((DATA, 1, s), 0) for s in range(4))
+    assert seen.first((DATA, 1, 0), 1)  # evicted by size
+    assert not seen.first((DATA, 1, 3), 999)
+    assert seen.first((DATA, 1, 3), 1001)  # too old to suppress
+
+
+def test_unicast_relay_decrements_ttl():
+    m = mesh(2, entry(1, 2), entry(2, 3))
+    assert m.on_air(data(tx=1, dst=3, next_hop=2, ttl=1), 0) == []
+    relayed, = transmitted(m, 100_000)
+    assert (relayed.tx, relayed.ttl, relayed.dst) == (2, 0, 3)
+    assert relayed.next_hop == BROADCAST and m.counters.flooded == 1  # no route known yet
+
+
+def test_hop_limit_drops_and_counts():
+    m = mesh(2, entry(1, 2), entry(2, 3))
+    assert m.on_air(data(tx=1, dst=3, next_hop=2, ttl=0), 0) == []
+    assert m.counters.hop_limit == 1
+    assert transmitted(m, 100_000) == []
+
+
+def test_unicast_for_another_relay_is_overheard_only():
+    m = mesh(2, entry(1, 2), entry(2, 3))
+    assert m.on_air(data(tx=1, dst=3, next_hop=4), 0) == []
+    assert transmitted(m, 100_000) == []
+
+
+def test_unicast_is_not_deduplicated():
+    m = mesh(2, entry(1, 2), faults=link_faults(Fault(DUPLICATION, value1=100.0)))
+    assert m.on_air(data(tx=1, dst=2, payload=b"twice"), 0) == [b"twice", b"twice"]
+
+
+def test_send_without_route_floods():
+    m = mesh(1, entry(1, 2))
+    assert m.send(b"frames", 4, 0)
+    packet, = transmitted(m, 100_000)
+    assert (packet.src, packet.dst, packet.next_hop, packet.payload) == (1, 4, BROADCAST, b"frames")
+    assert m.counters.flooded == 1
+
+
+def test_neighbour_ratio_from_beacon_gaps():
+    table = NeighbourTable(timeout_usec=4_000_000)
+    table.heard(5, 0, 0)
+    assert table.ratios() == {5: 1.0}
+    for seq in (2, 3, 3, 1):  # 1 lost; a duplicate of 3; 1 arriving late
+        table.heard(5, seq, 0)
+    assert table.ratios() == {5: 0.75}
+    table.heard(5, 40, 0)
+    assert table.ratios() == {5: 1 / 16}
+    table.heard(6, 0xFFFF, 0)
+    table.heard(6, 0, 0)  # the sequence wraps
+    assert table.ratios()[6] == 1.0
+
+
+def test_neighbours_and_link_states_expire():
+    table, lsdb = NeighbourTable(timeout_usec=1000), LinkStateDb(timeout_usec=1000)
+    table.heard(5, 0, 0)
+    lsdb.update(5, 0, {1: 1.0}, 0)
+    lsdb.update(5, 0xFFFF, {1: 0.5}, 10)  # older than 0: ignored
+    assert lsdb.reported(5) == {1: 1.0}
+    versions = table.version, lsdb.version
+    table.prune(1000)
+    lsdb.prune(1000)
+    assert table.ratios() == {} and lsdb.reported(5) == {}
+    assert (table.version, lsdb.version) != versions
+
+
+def test_router_prefers_the_lower_etx_and_needs_both_directions():
+    neighbours, lsdb = NeighbourTable(10**9), LinkStateDb(10**9)
+    for seq in range(16):
+        neighbours.heard(2, seq, 0)
+        if seq % 2:
+            neighbours.heard(3, seq, 0)  # half of 3's beacons arrive
+    lsdb.update(2, 0, {1: 1.0, 3: 1.0, 4: 1.0}, 0)
+    lsdb.update(3, 0, {1: 0.5, 2: 1.0}, 0)
+    lsdb.update(4, 0, {3: 1.0}, 0)  # 2 hears 4, but 4 does not hear 2
+    router = Router(1, neighbours, lsdb)
+    assert router.next_hop(3) == 2  # ETX 2 through 2, about 1 / (0.5 * 0.5) direct
+    assert router.next_hop(4) is None
+    lsdb.update(4, 1, {2: 1.0, 3: 1.0}, 0)
+    assert router.next_hop(4) == 2
+    lsdb.update(2, 1, {1: 1.0, 3: 1.0}, 0)
+    assert router.next_hop(4) is None  # recomputed when a link state changed
+
+
+# --- a simulated air -------------------------------------------------------------------------------
+
+LINK_PERIOD_US = 250_000  # how often the simulator republishes the link table
+
+
+class Air:
+    """A small shared medium stepping simulation time: what a node transmits in a step is queued
+    on its own key and heard by every other node in the same step, as on Zenoh."""
+
+    def __init__(self, nodes, entries, step_usec=4000, **kwargs):
+        self.links = LinkTable()
+        self.faults = LinkFaults()
+        self.entries = list(entries)
+        self.step_usec = step_usec
+        self.now = 0
+        self.nodes = {n: MeshNode(n, n, self.links, self.faults, **kwargs) for n in nodes}
+        self.air = {n: deque() for n in nodes}
+        self.inbox = {n: [] for n in nodes}  # (time, payload) delivered
+
+    def step(self):
+        if self.now % LINK_PERIOD_US == 0:
+            self.links.update(self.entries, self.now)
+        for n, node in self.nodes.items():
+            self.air[n].extend(node.tick(self.now))
+        for n, node in self.nodes.items():
+            got = node.arrivals(self.now)
+            for tx, packets in self.air.items():
+                if tx != n:
+                    for packet in packets:
+                        got += node.on_air(packet, self.now)
+            self.inbox[n] += [(self.now, p) for p in got]
+        for packets in self.air.values():
+            packets.clear()
+        self.now += self.step_usec
+
+    def run(self, seconds):
+        for _ in range(round(seconds * 1e6 / self.step_usec)):
+            self.step()
+
+    def payloads(self, node):
+        return [p for _, p in self.inbox[node]]
+
+
+CHAIN = [entry(HB, 1), entry(1, 2), entry(2, 3), entry(3, 4)]
+
+
+def test_chain_routes_through_neighbours_and_back():
+    air = Air([HB, 1, 2, 3, 4], CHAIN)
+    air.run(4.0)
+    hops = {n: air.nodes[n].router.next_hop(4) for n in (HB, 1, 2, 3)}
+    assert hops == {HB: 1, 1: 2, 2: 3, 3: 4}
+    assert [air.nodes[n].router.next_hop(HB) for n in (4, 3, 2, 1)] == [3, 2, 1, HB]
+    assert air.nodes[HB].send(b"ping", 4, air.now)
+    air.run(0.1)
+    assert air.payloads(4) == [b"ping"] and all(air.payloads(n) == [] for n in (HB, 1, 2, 3))
+    air.nodes[4].send(b"pong", HB, air.now)
+    air.run(0.1)
+    assert air.payloads(HB) == [b"pong"]
+    assert all(node.counters.flooded == 0 for node in air.nodes.values())
+
+
+def test_broadcast_reaches_every_node_once():
+    air = Air([HB, 1, 2, 3, 4], CHAIN)
+    air.nodes[HB].send(b"to all", BROADCAST, 0)
+    air.run(0.5)
+    assert all(air.payloads(n) == [b"to all"] for n in (1, 2, 3, 4))
+    assert air.payloads(HB) == []
+
+
+def test_route_changes_when_a_relay_moves_away():
+    detour = [entry(1, 5), entry(5, 6), entry(6, 3)]
+    air = Air([HB, 1, 2, 3, 4, 5, 6], CHAIN + detour)
+    air.run(4.0)
+    assert air.nodes[1].router.next_hop(4) == 2  # ETX 3 through 2, 4 through 5 and 6
+    air.entries = [entry(HB, 1), entry(3, 4)] + detour  # node 2 flies out of range
+    air.run(6.0)
+    assert air.nodes[1].router.next_hop(4) == 5
+    assert air.nodes[4].router.next_hop(HB) == 3 and air.nodes[3].router.next_hop(HB) == 6
+    air.nodes[HB].send(b"around", 4, air.now)
+    air.run(0.1)
+    assert air.payloads(4) == [b"around"]
+
+
+def test_partition_stops_traffic_until_cleared():
+    air = Air([HB, 1, 2, 3, 4], CHAIN)
+    air.run(4.0)
+    partition = FaultTable()
+    partition.add(Fault(PARTITION, groups=((HB, 1), (2, 3, 4))))
+    air.faults.update(partition)
+    air.nodes[HB].send(b"cut", 4, air.now)
+    air.run(0.5)
+    air.faults.update(FaultTable())
+    air.nodes[HB].send(b"healed", 4, air.now)
+    air.run(0.5)
+    assert air.payloads(4) == [b"healed"]
+    assert air.nodes[2].stats(air.now)[0].lost > 0  # row of peer 1
+
+
+def test_throughput_across_four_hops_stays_under_the_link_bandwidth():
+    bandwidth = 100_000
+    air = Air([HB, 1, 2, 3, 4], [e[:3] + (bandwidth,) + e[4:] for e in CHAIN])
+    air.run(3.0)
+    start = air.now
+    while air.now < start + 5_000_000:
+        while air.nodes[HB].tx.queued < 4:
+            air.nodes[HB].send(b"\xaa" * 289, 4, air.now)
+        air.step()
+    bits = 8 * sum(len(p) for t, p in air.inbox[4] if t >= start)
+    throughput = bits / 5.0
+    assert 0.8 * bandwidth < throughput < bandwidth
+    assert all(air.nodes[n].tx.dropped == 0 for n in (1, 2, 3))
+    toward = {row.peer: row for row in air.nodes[2].stats(air.now)}
+    assert toward[3].tx_rate == pytest.approx(bandwidth / 8, rel=0.05)
+    assert toward[4].tx_rate == 0 and toward[4].lost > 0  # out of range

@@ -1,0 +1,116 @@
+"""Line of sight in the pybullet world (terrain and cave block, vehicles do not), and the
+propagation table built from it, through SS_RADIO_LINK frames and back."""
+
+import pytest
+
+from fsw.core.mavlink import Codec, DatagramParser, mav
+from fsw.core.params import ParamStore
+from sim_bridge.params import ALL
+from sim_bridge.radio_links import RadioLinks
+from sim_bridge.radio_model import HOMEBASE_NODE, RadioModel, encode_links
+from sim_bridge.scene import build_scene
+from sim_bridge.world import RAY_BATCH
+
+HOMEBASE = (0.0, 0.0, 1.5)
+INSIDE_UP = 1.5
+
+
+@pytest.fixture(scope="module")
+def defaults():
+    return ParamStore(ALL)
+
+
+@pytest.fixture(scope="module")
+def scene(defaults):
+    s = build_scene(defaults, 1.0 / defaults["SIM_RATE"])
+    yield s
+    s.world.close()
+
+
+def test_clear_across_the_open_pad(scene):
+    segments = [(HOMEBASE, (0.0, 5.0, 0.2)), (HOMEBASE, (7.0, 19.0, 0.2)), ((-20.0, 10.0, 0.2), (20.0, 10.0, 0.2))]
+    assert scene.world.line_of_sight(segments) == [True, True, True]
+
+
+def test_cave_blocks_the_homebase_from_inside(scene):
+    cave = scene.cave
+    inside = [cave.world(along, 0.0, INSIDE_UP) for along in (150.0, 30.0, 2.0)]
+    above_roof = cave.world(150.0, 0.0, cave.height + cave.wall + 2.0)
+    in_front = cave.world(-5.0, 0.0, INSIDE_UP)
+    assert scene.world.line_of_sight([(HOMEBASE, p) for p in inside + [above_roof, in_front]]) == [
+        False, False, False, True, True]
+
+
+def test_walls_and_roof_block_from_inside(scene):
+    cave = scene.cave
+    inside = cave.world(100.0, 0.0, INSIDE_UP)
+    beside, above = cave.world(100.0, 10.0, INSIDE_UP), cave.world(100.0, 0.0, cave.height + 5.0)
+    assert scene.world.line_of_sight([(inside, beside), (inside, above)]) == [False, False]
+
+
+def test_clear_between_points_30_m_apart_inside(scene):
+    cave = scene.cave
+    a, b = cave.world(100.0, 0.0, INSIDE_UP), cave.world(130.0, 1.0, INSIDE_UP)
+    low_a, low_b = cave.world(40.0, -2.0, 0.2), cave.world(70.0, 2.0, 0.2)  # resting on the floor
+    assert scene.world.line_of_sight([(a, b), (low_a, low_b)]) == [True, True]
+
+
+def test_vehicle_bodies_do_not_block(scene):
+    world = scene.world
+    start, end = (-10.0, -10.0, 1.0), (10.0, -10.0, 1.0)
+    for centre in (start, (0.0, -10.0, 1.0), end):  # both ends and one in the middle
+        world.add_box(1.1, (0.4, 0.4, 0.2), centre, 0.8)
+    assert world.line_of_sight([(start, end), (end, start)]) == [True, True]
+
+
+def test_batches_beyond_the_pybullet_limit_keep_their_order(scene):
+    blocked = (HOMEBASE, scene.cave.world(150.0, 0.0, INSIDE_UP))
+    clear = (HOMEBASE, (5.0, 5.0, 0.2))
+    n = 2 * RAY_BATCH + 10
+    segments = [blocked if i % 3 == 0 else clear for i in range(n)]
+    assert scene.world.line_of_sight(segments) == [i % 3 != 0 for i in range(n)]
+    assert scene.world.line_of_sight([]) == []
+
+
+@pytest.fixture(scope="module")
+def links(scene, defaults):
+    return RadioLinks(scene.world, RadioModel(defaults), scene.cave, HOMEBASE, 0.1)
+
+
+def chain_bodies(cave):
+    """Cobot 1 on the pad, 2 in front of the entrance, 3-7 in the cave 40 m apart from 2 m in."""
+    bodies = {1: (0.0, 5.0, 0.1), 2: cave.world(-6.0, 0.0, INSIDE_UP)}
+    bodies.update({3 + i: cave.world(2.0 + 40.0 * i, 0.0, INSIDE_UP) for i in range(5)})
+    return bodies
+
+
+def test_table_of_a_comm_chain(links, scene):
+    table = {(l.a, l.b): l for l in links.table(chain_bodies(scene.cave))}
+    for a in (3, 4, 5, 6):  # neighbours in the chain hear each other, in a cave, at the floor loss
+        hop = table[a, a + 1]
+        assert hop.los and hop.environment == mav.SS_RADIO_ENV_CAVE
+        assert hop.distance == pytest.approx(40.0) and hop.loss == pytest.approx(0.01)
+    assert not any(HOMEBASE_NODE in pair and min(pair) >= 3 for pair in table)  # in the cave: relays only
+    assert (3, 5) not in table  # 80 m in a cave: out of range
+    pad = table[1, HOMEBASE_NODE]
+    assert pad.los and pad.environment == mav.SS_RADIO_ENV_OPEN and pad.loss == pytest.approx(0.01)
+    assert pad.distance == pytest.approx(((5.0**2) + (1.5 - 0.2) ** 2) ** 0.5)
+    gate = table[2, HOMEBASE_NODE]  # the Cobot in front of the entrance links the chain to the Home-base
+    assert gate.los and gate.environment == mav.SS_RADIO_ENV_OPEN
+    assert table[2, 3].los and table[2, 3].environment == mav.SS_RADIO_ENV_CAVE
+
+
+def test_table_round_trip_through_datagram_parser(links, scene):
+    table = links.table(chain_bodies(scene.cave))
+    codec = Codec(251, 0)
+    parser = DatagramParser()
+    msgs = parser.parse(encode_links(codec, 1_250_000, table))
+    assert parser.dropped == 0 and len(msgs) == len(table) > 0
+    for link, msg in zip(table, msgs):
+        assert msg.get_msgId() == mav.MAVLINK_MSG_ID_SS_RADIO_LINK
+        assert msg.get_srcSystem() == 251
+        assert msg.time_usec == 1_250_000
+        assert (msg.node_a, msg.node_b, bool(msg.los), msg.environment, msg.bandwidth) == (
+            link.a, link.b, link.los, link.environment, link.bandwidth)
+        assert (msg.distance, msg.range, msg.loss) == pytest.approx((link.distance, link.range, link.loss), rel=1e-6)
+    assert encode_links(codec, 0, []) == b""
