@@ -15,10 +15,11 @@ import logging
 import time
 from pathlib import Path
 
-from fsw.core.keys import HOMEBASE_NODE, Keys, cobot_node
+from fsw.core.keys import Keys, cobot_node
 from fsw.core.mavlink import DatagramParser, mav
 from fsw.core.node_status import encode_status
 from fsw.core.params import ParamStore
+from fsw.core.radio_port import HOMEBASE_RADIO, RadioPort
 from fsw.core.tlog import TlogWriter
 from fsw.core.transport import Transport
 from fsw.cobot.commands import command_of
@@ -30,6 +31,7 @@ log = logging.getLogger("cobot")
 
 STATUS_PERIOD_US = 1_000_000
 TRUTH_LOG_PERIOD_US = 100_000
+RADIO_STATUS_PERIOD_S = 1.0
 COMMANDS = (mav.MAVLINK_MSG_ID_COMMAND_LONG, mav.MAVLINK_MSG_ID_COMMAND_INT)
 
 
@@ -52,6 +54,9 @@ class CobotNode:
         mission_path = run_dir / "state" / f"{self.node}.mission.json" if run_dir is not None else None
         self.endpoint = MavlinkEndpoint(sysid, self.fsw, params, self._outbox.append, mission_path)
         self.tlog = TlogWriter(run_dir / "logs" / f"{self.node}.tlog", time.time_ns() // 1000) if run_dir else None
+        self.radio = RadioPort(self.node, sysid, seed=sysid)
+        self.endpoint.telemetry.add_builder(mav.MAVLINK_MSG_ID_RADIO_STATUS, self._radio_status, RADIO_STATUS_PERIOD_S)
+        self.radio_queue_full = 0
         self.hil_parser = DatagramParser()
         self.radio_parser = DatagramParser()
         self.errors = 0
@@ -65,7 +70,8 @@ class CobotNode:
         self._latest = payload
         self._wake.set()
 
-    def _on_radio(self, key: str, payload: bytes) -> None:
+    def _on_radio(self, payload: bytes) -> None:
+        """MAVLink frames the radio delivered to this Cobot."""
         silent = self.fsw.injector.mavlink_signal_off
         for msg in self.radio_parser.parse(payload):
             if silent and not ends_signal_failure(msg):
@@ -88,7 +94,9 @@ class CobotNode:
         else:
             for frame in self._outbox:
                 self._log(frame)
-            self.radio.put(b"".join(self._outbox))
+            # a Cobot's frames are for the ground: all go to the homebase's gateway
+            if not self.radio.send(b"".join(self._outbox), HOMEBASE_RADIO):
+                self.radio_queue_full += 1
         self._outbox.clear()
 
     def _log(self, frame: bytes) -> None:
@@ -97,11 +105,10 @@ class CobotNode:
 
     async def run(self, stop: asyncio.Event) -> int:
         t = self.transport
-        self.radio = t.publisher(self.keys.radio(self.node))
+        self.radio.open(t, self.keys)
         actuator = t.publisher(self.keys.hil_actuator(self.sysid))
         status = t.publisher(self.keys.status(self.node))
         t.subscribe(self.keys.hil_sensor(self.sysid), self._on_sensor)
-        t.subscribe(self.keys.radio(HOMEBASE_NODE), self._on_radio)
         t.declare_presence(self.keys.alive(self.node))
         log.info("cobot %d up, waiting for the simulator", self.sysid)
         stopper = asyncio.create_task(self._wake_on(stop))
@@ -121,6 +128,8 @@ class CobotNode:
                     continue
                 controls, armed = self.fsw.step(step)
                 actuator.put(encode_actuators(self.endpoint.codec, step.time_usec, controls, armed))
+                for delivered in self.radio.poll(step.time_usec):
+                    self._on_radio(delivered)
                 self.endpoint.after_step(step.time_usec)
                 self._flush(self.fsw.injector.mavlink_signal_off)
                 if step.time_usec >= self._next_truth_log:
@@ -144,6 +153,19 @@ class CobotNode:
         await stop.wait()
         self._wake.set()
 
+    def _radio_status(self):
+        """RADIO_STATUS as a SiK radio reports it, for the link toward the homebase (or the best
+        peer): delivery ratio as RSSI, free queue as txbuf, frames lost as rxerrors."""
+        rows = self.radio.stats()
+        if not rows:
+            return None
+        row = next((r for r in rows if r.peer == HOMEBASE_RADIO), max(rows, key=lambda r: r.delivered))
+        heard = row.delivered + row.lost
+        rssi = int(254 * row.delivered / heard) if heard else 0
+        tx = self.radio.mesh.tx
+        txbuf = max(0, 100 - int(100 * tx.queued_bytes / tx.queue_limit_bytes))
+        return self.endpoint.codec.mav.radio_status_encode(rssi, rssi, txbuf, 0, 0, row.lost % 65536, 0)
+
     def _status_frame(self, now: int) -> bytes:
         fsw = self.fsw
         state, home, bat = fsw.state.latest, fsw.home.latest, fsw.battery.latest
@@ -151,4 +173,5 @@ class CobotNode:
         battery = int(round(bat.remaining * 100)) if bat is not None and bat.remaining >= 0 else -1
         dropped = self.hil_parser.dropped + self.radio_parser.dropped + self.errors
         return encode_status(self.endpoint.codec, now, mav.SS_NODE_KIND_COBOT, armed=fsw.commander.armed,
-                             custom_mode=self.endpoint.custom_mode(), altitude=alt, battery=battery, dropped=dropped)
+                             custom_mode=self.endpoint.custom_mode(), altitude=alt, battery=battery,
+                             dropped=dropped) + self.radio.stats_frames(self.endpoint.codec)

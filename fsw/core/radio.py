@@ -644,7 +644,8 @@ class Router:
 DEFAULT_QUEUE_BYTES = 64_000  # 0.7 s at the nominal rate
 BEACON_PERIOD_US = 1_000_000
 MAX_HOPS = 16
-EXPIRY_BEACONS = 4  # a neighbour or a link state not refreshed for this many beacon periods is gone
+# A neighbour or link state not refreshed for this many beacon periods is gone (checked at each beacon).
+EXPIRY_BEACONS = 4
 
 
 @dataclass

@@ -3,8 +3,9 @@
 Cobot instance i (system id i+1) has an API link from local port 14580+i to 127.0.0.1:14540+i
 (MAVSDK, pymavlink scripts); every system, the Home-base included, is on the GCS link from local
 port 18570 to 127.0.0.1:14550 (QGroundControl, MAVProxy). Datagrams from ground control are
-parsed, malformed ones counted and dropped, and the valid frames are relayed to the swarm; frames
-from a Cobot go to its API link and to the GCS link. A link that answered from another address
+parsed, malformed ones counted and dropped, and the valid frames go out on the homebase's radio
+(to the targeted Cobot, or to all: mavlink-router's rules); frames from a Cobot go to its API
+link and to the GCS link. A link that answered from another address
 (a ground station on another port or host) is answered there from then on.
 """
 
@@ -14,7 +15,8 @@ import asyncio
 import logging
 from typing import Callable
 
-from fsw.core.mavlink import DatagramParser, MAVLinkMessage
+from fsw.core.mavlink import DatagramParser, MAVLinkMessage, frame_target
+from fsw.core.radio import BROADCAST
 
 log = logging.getLogger("gateway")
 
@@ -58,8 +60,20 @@ class UdpLink(asyncio.DatagramProtocol):
             self.transport.close()
 
 
+def radio_destination(msg: MAVLinkMessage, instances: int) -> int | None:
+    """Where a ground frame goes on the radio, by mavlink-router's rules: a message targeted at a
+    Cobot's system goes to that Cobot, one for every system (0, or no target) to all, one for the
+    homebase itself or for an unknown system nowhere."""
+    system, _ = frame_target(msg)
+    if system == 0:
+        return BROADCAST
+    if 1 <= system <= instances:
+        return system
+    return None
+
+
 class Gateway:
-    def __init__(self, instances: int, to_swarm: Callable[[bytes], None], on_local: Callable[[MAVLinkMessage], None],
+    def __init__(self, instances: int, to_swarm: Callable[[bytes, int], None], on_local: Callable[[MAVLinkMessage], None],
                  *, bind_host: str = "0.0.0.0", remote_host: str = "127.0.0.1", port_offset: int = 0):
         self.instances = instances
         self.to_swarm = to_swarm
@@ -84,9 +98,14 @@ class Gateway:
                  GCS_REMOTE_PORT + self.port_offset)
 
     def _from_ground(self, link: UdpLink, msgs: list[MAVLinkMessage]) -> None:
-        self.to_swarm(b"".join(m.get_msgbuf() for m in msgs))
+        by_dst: dict[int, list[bytes]] = {}
         for msg in msgs:
+            dst = radio_destination(msg, self.instances)
+            if dst is not None:
+                by_dst.setdefault(dst, []).append(msg.get_msgbuf())
             self.on_local(msg)
+        for dst, frames in by_dst.items():
+            self.to_swarm(b"".join(frames), dst)
 
     def from_cobot(self, sysid: int, frames: bytes) -> None:
         api = self.api.get(sysid)

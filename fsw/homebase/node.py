@@ -1,8 +1,9 @@
-"""The Home-base process: its own MAVLink system (HOMEBASE_SYSID) and the ground gateway.
+"""The Home-base process: its own MAVLink system (HOMEBASE_SYSID), its radio, the ground gateway.
 
 It heartbeats on simulation time (from `sim/clock`) on the GCS link, relays between the UDP
-links and the swarm's radio keys, and answers commands addressed to it (none are implemented
-yet: each gets MAV_RESULT_UNSUPPORTED).
+links and its radio (radio node 200 of the mesh), keeps the swarm's fault table (republishes
+`ctl/faults` every second and drops faults whose time is up), and answers commands addressed to
+it (none are implemented yet: each gets MAV_RESULT_UNSUPPORTED).
 """
 
 from __future__ import annotations
@@ -10,9 +11,11 @@ from __future__ import annotations
 import asyncio
 import logging
 
-from fsw.core.keys import HOMEBASE_NODE, Keys, sysid_of_cobot_node
+from fsw.core.faults import encode_table
+from fsw.core.keys import HOMEBASE_NODE, Keys
 from fsw.core.mavlink import RESULT_UNSUPPORTED, Codec, DatagramParser, MAVLinkMessage, frame_target, mav
 from fsw.core.node_status import encode_status
+from fsw.core.radio_port import HOMEBASE_RADIO, RadioPort
 from fsw.core.transport import Transport
 from fsw.homebase.gateway import Gateway
 
@@ -22,6 +25,7 @@ HOMEBASE_SYSID = 200
 HOMEBASE_COMPID = mav.MAV_COMP_ID_ONBOARD_COMPUTER
 HEARTBEAT_US = 1_000_000
 STATUS_US = 1_000_000
+FAULTS_US = 1_000_000  # the fault table is republished this often
 
 
 class HomebaseNode:
@@ -30,13 +34,18 @@ class HomebaseNode:
         self.keys = keys
         self.codec = Codec(HOMEBASE_SYSID, HOMEBASE_COMPID)
         self.clock_parser = DatagramParser()
+        self.radio_parser = DatagramParser()
         self.gateway = Gateway(instances, self._to_swarm, self._on_local, port_offset=port_offset)
+        self.radio = RadioPort(HOMEBASE_NODE, HOMEBASE_RADIO, seed=HOMEBASE_RADIO)
         self.time_usec = 0
+        self.radio_queue_full = 0
         self._next_heartbeat = 0
         self._next_status = 0
+        self._next_faults = 0
 
-    def _to_swarm(self, frames: bytes) -> None:
-        self.radio.put(frames)
+    def _to_swarm(self, frames: bytes, dst: int) -> None:
+        if not self.radio.send(frames, dst):
+            self.radio_queue_full += 1
 
     def _on_local(self, msg: MAVLinkMessage) -> None:
         """Frames addressed to the Home-base itself."""
@@ -47,35 +56,51 @@ class HomebaseNode:
             ack = self.codec.mav.command_ack_encode(msg.command, RESULT_UNSUPPORTED, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
             self.gateway.to_gcs(self.codec.encode(ack))
 
-    def _on_radio(self, key: str, payload: bytes) -> None:
-        sysid = sysid_of_cobot_node(self.keys.node_of(key))
-        if sysid is not None:
-            self.gateway.from_cobot(sysid, payload)
+    def _on_radio(self, payload: bytes) -> None:
+        """Frames the radio delivered: checked (a corrupted one is counted and dropped here),
+        then relayed to the ground, each to its Cobot's API link and to the GCS link."""
+        by_source: dict[int, list[bytes]] = {}
+        for msg in self.radio_parser.parse(payload):
+            by_source.setdefault(msg.get_srcSystem(), []).append(msg.get_msgbuf())
+        for sysid, frames in by_source.items():
+            self.gateway.from_cobot(sysid, b"".join(frames))
+
+    def _keep_faults(self) -> None:
+        """The keeper of `ctl/faults`: expire by simulation time, republish the latest table."""
+        table = self.radio.fault_table
+        expired = table.expire(self.time_usec)
+        if expired or self.time_usec >= self._next_faults:
+            self._next_faults = self.time_usec + FAULTS_US
+            self.faults.put(encode_table(self.codec, table))
 
     def _on_clock(self, key: str, payload: bytes) -> None:
         for msg in self.clock_parser.parse(payload):
             if msg.get_msgId() == mav.MAVLINK_MSG_ID_SYSTEM_TIME:
                 self.time_usec = msg.time_boot_ms * 1000
+        for delivered in self.radio.poll(self.time_usec):
+            self._on_radio(delivered)
+        self._keep_faults()
         if self.time_usec >= self._next_heartbeat:
             self._next_heartbeat = self.time_usec + HEARTBEAT_US
             hb = self.codec.mav.heartbeat_encode(mav.MAV_TYPE_GENERIC, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE)
             self.gateway.to_gcs(self.codec.encode(hb))
         if self.time_usec >= self._next_status:
             self._next_status = self.time_usec + STATUS_US
-            self.status.put(encode_status(self.codec, self.time_usec, mav.SS_NODE_KIND_HOMEBASE,
-                                          dropped=self.gateway.dropped + self.clock_parser.dropped))
+            dropped = self.gateway.dropped + self.clock_parser.dropped + self.radio_parser.dropped
+            self.status.put(encode_status(self.codec, self.time_usec, mav.SS_NODE_KIND_HOMEBASE, dropped=dropped)
+                            + self.radio.stats_frames(self.codec))
 
     async def run(self, stop: asyncio.Event) -> int:
         t = self.transport
-        self.radio = t.publisher(self.keys.radio(HOMEBASE_NODE))
+        self.radio.open(t, self.keys)
         self.status = t.publisher(self.keys.status(HOMEBASE_NODE))
+        self.faults = t.publisher(self.keys.ctl_faults)
         try:
             await self.gateway.open()
         except OSError as exc:
             log.error("cannot open the UDP links: %s", exc)
             return 4
         try:
-            t.subscribe(self.keys.radio("cobot-$*"), self._on_radio)
             t.subscribe(self.keys.clock, self._on_clock)
             t.declare_presence(self.keys.alive(HOMEBASE_NODE))
             await stop.wait()
