@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fsw.core.faults import FaultError, decode_table, describe
 from fsw.core.keys import HOMEBASE_NODE, SIM_NODE, Keys, cobot_node
 from fsw.core.mavlink import DatagramParser, mav, px4_mode_parts
 from fsw.core.transport import Transport, TransportError
@@ -52,7 +53,21 @@ class NodeView:
     battery: int = -1
     members: int = 0
     dropped: int = 0
+    links: dict[int, object] = field(default_factory=dict)  # peer -> latest SS_LINK_STATS
     _last: tuple[float, int] | None = field(default=None, repr=False)
+
+    def radio(self) -> str:
+        """The node's radio in a few characters: peers heard, share of their frames lost, bytes/s
+        sent (a transmission reaches every peer, so it is the largest per-peer rate)."""
+        heard = [m for m in self.links.values() if m.delivered]  # out-of-range nodes are not peers
+        if not heard:
+            return "-"
+        delivered = sum(m.delivered for m in heard)
+        lost = sum(m.lost for m in heard)
+        queued = max(m.queued for m in self.links.values())
+        tx = max(m.tx_rate for m in self.links.values())
+        share = 100 * lost / (delivered + lost) if delivered + lost else 0.0
+        return f"{len(self.links)} peers {share:3.0f}% lost {tx / 1000:5.1f} kB/s q{queued}"
 
     def update(self, msg, wall: float) -> None:
         if self._last is not None and wall > self._last[0]:
@@ -85,6 +100,7 @@ class Launcher:
         self.children: list[Child] = []
         self.views: dict[str, NodeView] = {}
         self.parser = DatagramParser()
+        self.faults: list[str] = []  # the active link faults, described
         self.sim_time_usec = 0
         common = ["--swarm", keys.swarm, "--router", router, "--run-dir", str(run_dir)]
         py = [sys.executable, "-m"]
@@ -106,9 +122,19 @@ class Launcher:
         view = self.views.get(name)
         if view is None:
             return
+        links = {}
         for msg in self.parser.parse(payload):
             if msg.get_msgId() == mav.MAVLINK_MSG_ID_SS_NODE_STATUS:
                 view.update(msg, time.monotonic())
+            elif msg.get_msgId() == mav.MAVLINK_MSG_ID_SS_LINK_STATS:
+                links[msg.peer] = msg
+        view.links = links
+
+    def _on_faults(self, key: str, payload: bytes) -> None:
+        try:
+            self.faults = [describe(f) for _, f in decode_table(self.parser.parse(payload))]
+        except FaultError as exc:
+            self.faults = [f"(unreadable fault table: {exc})"]
 
     def _on_presence(self, key: str, alive: bool) -> None:
         view = self.views.get(self.keys.node_of(key))
@@ -139,6 +165,7 @@ class Launcher:
         try:
             transport.subscribe(self.keys.status("*"), self._on_status)
             transport.subscribe(self.keys.clock, self._on_clock)
+            transport.subscribe(self.keys.ctl_faults, self._on_faults)
             transport.watch_presence(self.keys.alive("*"), self._on_presence)
             print(f"Swarm '{self.keys.swarm}': router {self.router}, {self.cobots} cobots, run folder {self.run_dir}", flush=True)
             for child in self.children:
@@ -191,7 +218,7 @@ class Launcher:
 
     # --- status table ----------------------------------------------------------------------------
     def rows(self) -> list[str]:
-        lines = [f"{'process':<11} {'alive':<5} {'sim time':>9} {'RTF':>5}  {'armed':<5} {'mode':<8} {'alt m':>6} {'batt':>5} {'drop':>5}"]
+        lines = [f"{'process':<11} {'alive':<5} {'sim time':>9} {'RTF':>5}  {'armed':<5} {'mode':<8} {'alt m':>6} {'batt':>5} {'drop':>5}  radio"]
         for child in self.children:
             v = self.views[child.name]
             alive = "yes" if v.alive and (child.proc is None or child.proc.returncode is None) else "NO"
@@ -206,7 +233,9 @@ class Launcher:
                 extra = f"{'':<5} {'lockstep':<8} {v.members:>6} {'':>5}"
             else:
                 extra = f"{'':<5} {'':<8} {'':>6} {'':>5}"
-            lines.append(f"{child.name:<11} {alive:<5} {sim} {rtf}  {extra} {v.dropped:>5}")
+            radio = v.radio() if child.name != SIM_NODE else ""
+            lines.append(f"{child.name:<11} {alive:<5} {sim} {rtf}  {extra} {v.dropped:>5}  {radio}".rstrip())
+        lines.append("link faults: " + ("; ".join(self.faults) if self.faults else "none"))
         return lines
 
     def _draw(self) -> None:

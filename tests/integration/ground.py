@@ -70,16 +70,20 @@ class Sprayer(threading.Thread):
         self.join(5)
 
 
-async def node_status(node: str, timeout: float = 10.0):
-    """The next SS_NODE_STATUS of `node`, read from the swarm's Zenoh router."""
+async def node_status(node: str, timeout: float = 10.0, with_links: bool = False):
+    """The next SS_NODE_STATUS of `node`, read from the swarm's Zenoh router; with `with_links`
+    its SS_LINK_STATS rows (sent in the same put) are attached as `.links`."""
     loop = asyncio.get_running_loop()
     got: asyncio.Future = loop.create_future()
     parser = DatagramParser()
 
     def on_status(key: str, payload: bytes) -> None:
-        for msg in parser.parse(payload):
+        msgs = parser.parse(payload)
+        for msg in msgs:
             if msg.get_msgId() == mav.MAVLINK_MSG_ID_SS_NODE_STATUS and not got.done():
-                got.set_result(msg)
+                msg.links = [m for m in msgs if m.get_msgId() == mav.MAVLINK_MSG_ID_SS_LINK_STATS]
+                if msg.links or not with_links:
+                    got.set_result(msg)
 
     transport = Transport().open(loop)
     try:
@@ -87,6 +91,13 @@ async def node_status(node: str, timeout: float = 10.0):
         return await asyncio.wait_for(got, timeout)
     finally:
         transport.close()
+
+
+def read_tlog_texts(run_dir: Path, sysid: int) -> list[str]:
+    """The STATUSTEXTs Cobot `sysid` has sent so far, from its telemetry log."""
+    from fsw.core.tlog import read_tlog
+    log = read_tlog(run_dir / "logs" / f"cobot-{sysid}.tlog")
+    return [r.msg.text for r in log.records if r.msg.get_type() == "STATUSTEXT" and r.msg.get_srcSystem() == sysid]
 
 
 def int_wire(value: int) -> float:

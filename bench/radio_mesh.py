@@ -1,0 +1,318 @@
+"""Cost, latency and throughput of the radio mesh layer (`python -m bench.radio_mesh`).
+
+Everything runs on `fsw.core.radio` alone, in simulation time, with a small simulated air like the
+unit tests' (every node hears every transmission in the same step, as on Zenoh; the link table
+decides who is in range), so it needs no process or network and repeats exactly (seeded), apart
+from the CPU timings. Nodes in a line: homebase 200, then Cobots 1, 2, 3, 4, neighbours only in
+range, each link at SIM_RADIO_BW (700 kbit/s).
+
+1. CPU per frame, in microseconds of this machine, median of repeats of many frames, with no fault
+   and with three faults on every link (1 % loss, 50 +- 20 ms latency, bit error rate 1e-6):
+   sender (send + tick), receiver (on_air + arrivals), relay (on_air + arrivals + tick), and the
+   two cheaper things every node also does for frames not meant for it: a unicast overheard from
+   a neighbour, and a transmission from a node out of range. In brackets: the share of one core
+   that role costs when its frames come at the full link rate.
+2. Added latency, simulation time from `send` at the homebase to delivery at the far end, light
+   load (one frame every 25 ms), over 1, 2 and 4 hops, nodes stepped at 250 Hz (SIM_RATE, as the
+   Cobots poll their radio) and at 10 kHz (close to the model's own delay: airtime + base latency
+   + fault).
+3. Throughput of the 4-hop chain: the homebase keeps its send queue full of frames for Cobot 4 for
+   20 s of simulation time; payload bit/s delivered at the far end against the link bandwidth,
+   and the frames dropped at the relays' queues.
+
+A benchmark, not a test: it prints numbers and asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import math
+import statistics
+import struct
+import sys
+import time
+
+from fsw.core.faults import CORRUPTION, LATENCY, LOSS, Fault, FaultTable
+from fsw.core.radio import (
+    BASE_LATENCY_US, DATA, DEFAULT_QUEUE_BYTES, HEADER, LinkFaults, LinkTable, MeshNode, Packet, encode_packet,
+)
+from fsw.core.mavlink import mav
+
+HB = 200
+CHAIN = [HB, 1, 2, 3, 4]
+BANDWIDTH = 700_000  # bit/s, SIM_RADIO_BW (sim_bridge/params.py)
+LINK_PERIOD_US = 250_000  # SIM_RADIO_PERIOD: how often the simulator republishes the link table
+STEP_US = 4_000  # 250 Hz, SIM_RATE
+SIZES = (60, 300, 1000)
+NEVER = 10**15  # µs: a beacon period or table timeout that never comes within a run
+
+
+def entry(a: int, b: int, loss: float) -> tuple:
+    """A link-table tuple in `Link` order: a, b, loss, bandwidth, range, distance, los, environment."""
+    return (a, b, loss, BANDWIDTH, 60.0, 20.0, 1, mav.SS_RADIO_ENV_OPEN)
+
+
+def line(nodes: list[int], loss: float = 0.0) -> list[tuple]:
+    return [entry(a, b, loss) for a, b in zip(nodes, nodes[1:])]
+
+
+def fault_table(*faults: Fault) -> FaultTable:
+    table = FaultTable()
+    for fault in faults:
+        table.add(fault)
+    return table
+
+
+NO_FAULTS = fault_table()
+THREE_FAULTS = fault_table(Fault(LOSS, value1=1.0), Fault(LATENCY, value1=50.0, value2=20.0),
+                           Fault(CORRUPTION, value1=1e-6))
+LATENCY_FAULT = fault_table(Fault(LATENCY, value1=50.0, value2=20.0))
+
+
+def airtime_us(payload: int) -> float:
+    return (HEADER.size + payload) * 8e6 / BANDWIDTH
+
+
+class Air:
+    """The shared medium stepping simulation time (as tests/unit/test_fsw_core_radio.py): what a
+    node transmits in a step is heard by every other node in the same step."""
+
+    def __init__(self, nodes: list[int], entries: list[tuple], step_usec: int = STEP_US, **kwargs):
+        self.links = LinkTable()
+        self.faults = LinkFaults()
+        self.entries = entries
+        self.step_usec = step_usec
+        self.now = 0
+        self.nodes = {n: MeshNode(n, n, self.links, self.faults, **kwargs) for n in nodes}
+        self.inbox: dict[int, list[tuple[int, bytes]]] = {n: [] for n in nodes}
+        self.relays = [self.nodes[n] for n in nodes[1:-1]]
+        self.data_sent = dict.fromkeys(nodes, 0)  # DATA packets each node put on the air
+        self.max_queued = 0  # the longest relay send queue seen at the end of a step, packets
+
+    def step(self) -> None:
+        if self.now % LINK_PERIOD_US == 0:
+            self.links.update(self.entries, self.now)
+        air = [(n, node.tick(self.now)) for n, node in self.nodes.items()]
+        for n, packets in air:
+            self.data_sent[n] += sum(1 for p in packets if p[1] == DATA)  # byte 1: the kind
+        for n, node in self.nodes.items():
+            got = node.arrivals(self.now)
+            for tx, packets in air:
+                if tx != n:
+                    for packet in packets:
+                        got += node.on_air(packet, self.now)
+            if got:
+                self.inbox[n] += [(self.now, p) for p in got]
+        self.max_queued = max([self.max_queued] + [node.tx.queued for node in self.relays])
+        self.now += self.step_usec
+
+    def run_until(self, t_usec: int) -> None:
+        while self.now < t_usec:
+            self.step()
+
+    def routed(self) -> bool:
+        """Every node has a route to the far end and back (no flooding needed)."""
+        ends = (self.entries[0][0], self.entries[-1][1])
+        return all(node.router.next_hop(end) is not None
+                   for n, node in self.nodes.items() for end in ends if end != n)
+
+
+# --- 1. CPU per frame ------------------------------------------------------------------------------
+
+def _converged_chain(faults: FaultTable) -> Air:
+    """The 5-node chain with routes in place, beacons and table expiry out of the way, so a timing
+    loop sees only the per-frame work (beacons cost per second, not per frame)."""
+    air = Air(CHAIN, line(CHAIN), beacon_period_usec=100_000)
+    air.run_until(600_000)
+    for node in air.nodes.values():
+        node.beacon_period_usec = NEVER  # the beacon due next is the last one: no expiry after it
+    air.run_until(1_000_000)
+    assert air.routed(), "the chain did not converge"
+    air.links.timeout_usec = NEVER
+    air.faults.update(faults)
+    return air
+
+
+def _roles(air: Air, payload: bytes):
+    """name -> loop(n) running n frames through one node's radio layer, time advancing at the link rate."""
+    size = len(payload)
+    dt = math.ceil(airtime_us(size)) + BASE_LATENCY_US  # one frame per period: no queue builds
+    base = BASE_LATENCY_US
+    clock = [air.now]
+
+    def frame(tx, next_hop, dst=4):
+        return encode_packet(Packet(DATA, HB, dst, tx, next_hop, 0, 12, payload))
+
+    def sender(n):
+        node, t = air.nodes[HB], clock[0]
+        for _ in range(n):
+            node.send(payload, 4, t)
+            node.tick(t + dt)
+            t += dt
+        clock[0] = t
+
+    def receiver(n, node=air.nodes[4], packet=frame(3, 4)):
+        t = clock[0]
+        for _ in range(n):
+            node.on_air(packet, t)
+            node.arrivals(t + base)
+            t += dt
+        clock[0] = t
+
+    def relay(n, node=air.nodes[2], packet=frame(1, 2)):
+        t = clock[0]
+        for _ in range(n):
+            node.on_air(packet, t)
+            node.arrivals(t + base)
+            node.tick(t + dt)
+            t += dt
+        clock[0] = t
+
+    return {
+        "sender": sender,
+        "receiver": receiver,
+        "relay": relay,
+        "overheard": lambda n: receiver(n, air.nodes[1], frame(2, 3)),  # 2 -> 3, heard by 1
+        "out of range": lambda n: receiver(n, air.nodes[4], frame(1, 2)),  # 1 -> 2, heard by 4
+    }
+
+
+def _median_us(loop, frames: int, repeats: int) -> float:
+    loop(frames // 10)  # warm the caches and the statistics windows
+    enabled = gc.isenabled()
+    gc.disable()  # as timeit does
+    try:
+        samples = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            loop(frames)
+            samples.append((time.perf_counter() - start) / frames * 1e6)
+    finally:
+        if enabled:
+            gc.enable()
+    return statistics.median(samples)
+
+
+def cpu_table(frames: int, repeats: int) -> None:
+    print(f"1. CPU per frame, µs (share of one core at {BANDWIDTH // 1000} kbit/s of such frames); "
+          f"median of {repeats} x {frames} frames")
+    print(f"{'role':<13} {'faults':<7}" + "".join(f" {f'{s} B payload':>18}" for s in SIZES))
+    for role in ("sender", "receiver", "relay", "overheard", "out of range"):
+        for name, faults in (("none", NO_FAULTS), ("three", THREE_FAULTS)):
+            cells = []
+            for size in SIZES:
+                air = _converged_chain(faults)
+                us = _median_us(_roles(air, (bytes(range(256)) * 4)[:size])[role], frames, repeats)
+                share = us / airtime_us(size) * 100
+                cells.append(f"{us:8.1f} ({share:5.2f}%)")
+            print(f"{role:<13} {name:<7}" + "".join(f" {c:>18}" for c in cells))
+
+
+# --- 2. added latency ------------------------------------------------------------------------------
+
+SEQ = struct.Struct("<I")
+
+
+def latency_run(hops: int, faults: FaultTable, step_usec: int, payload: int = 300, frames: int = 200,
+                spacing_usec: int = 25_000) -> list[float]:
+    """End-to-end delays (µs) of `frames` frames sent from the homebase over `hops` hops."""
+    nodes = CHAIN[:hops + 1]
+    air = Air(nodes, line(nodes))
+    air.run_until(4_000_000)  # beacons: neighbours, link states, routes
+    assert air.routed(), f"{hops}-hop chain did not converge"
+    air.faults.update(faults)
+    air.step_usec = step_usec
+    pad = bytes(payload - SEQ.size)
+    sent: dict[int, int] = {}
+    src, far = air.nodes[HB], nodes[-1]
+    for i in range(frames):
+        air.run_until(air.now + spacing_usec)
+        sent[i] = air.now
+        assert src.send(SEQ.pack(i) + pad, far, air.now)
+    air.run_until(air.now + 1_000_000)  # drain: at most 4 x 70 ms in flight
+    got = {SEQ.unpack_from(p)[0]: t for t, p in air.inbox[far]}
+    assert sorted(got) == list(range(frames)), "a frame was lost on a lossless chain"
+    return [got[i] - sent[i] for i in range(frames)]
+
+
+def latency_table() -> None:
+    print()
+    print(f"2. added latency, sim time send -> delivery, 300 B payload (airtime {airtime_us(300) / 1e3:.2f} ms "
+          f"per hop, base latency {BASE_LATENCY_US / 1e3:g} ms per hop), 200 frames 25 ms apart")
+    print(f"{'hops':>4} {'fault':<16} {'step':>7} {'mean ms':>8} {'max ms':>8} {'mean ms/hop':>12} "
+          f"{'model ms/hop':>13}")
+    for hops in (1, 2, 4):
+        for name, faults, added in (("none", NO_FAULTS, 0.0), ("latency 50+-20ms", LATENCY_FAULT, 50_000.0)):
+            for step in (STEP_US, 100):
+                delays = latency_run(hops, faults, step)
+                model = airtime_us(300) + BASE_LATENCY_US + added
+                print(f"{hops:>4} {name:<16} {f'{step / 1e3:g} ms':>7} {statistics.fmean(delays) / 1e3:8.2f} "
+                      f"{max(delays) / 1e3:8.2f} {statistics.fmean(delays) / hops / 1e3:12.2f} {model / 1e3:13.2f}")
+
+
+# --- 3. throughput of the 4-hop chain --------------------------------------------------------------
+
+def throughput_run(loss: float, payload: int, seconds: float) -> dict:
+    air = Air(CHAIN, line(CHAIN, loss))
+    air.run_until(3_000_000)  # beacons: routes
+    assert air.routed(), "the chain did not converge"
+    src, far = air.nodes[HB], CHAIN[-1]
+    start, end = air.now, air.now + round(seconds * 1e6)
+    pad = bytes(payload - SEQ.size)
+    wire = HEADER.size + payload
+    offered = 0
+    while air.now < end:
+        while src.tx.queued_bytes + wire <= src.tx.queue_limit_bytes:  # full, without source drops
+            src.send(SEQ.pack(offered) + pad, far, air.now)
+            offered += 1
+        air.step()
+    in_window = [SEQ.unpack_from(p)[0] for t, p in air.inbox[far] if start <= t < end]
+    sent = air.data_sent[HB]  # released onto the air by the source within the window
+    air.run_until(end + 2_000_000)  # drain what was on its way (the source's queue too)
+    delivered = {SEQ.unpack_from(p)[0] for t, p in air.inbox[far]}
+    relays = [air.nodes[n] for n in CHAIN[1:-1]]
+    return {
+        "bps": 8 * payload * len(in_window) / seconds,
+        "sent": sent,
+        "delivered": len(in_window),
+        "ratio": len(delivered) / offered,  # of every frame the source queued, after the drain
+        "relay_drops": [n.tx.dropped for n in relays],
+        "relay_queued": air.max_queued,
+        "source_drops": src.tx.dropped,
+        "flooded": sum(n.counters.flooded for n in air.nodes.values()),
+    }
+
+
+def throughput_table(seconds: float) -> None:
+    print()
+    print(f"3. throughput of the 4-hop chain ({len(CHAIN)} nodes in a line, {BANDWIDTH // 1000} kbit/s links, "
+          f"{seconds:g} s of sim time, source queue kept full, {DEFAULT_QUEUE_BYTES} B queues)")
+    print(f"{'loss':>5} {'payload':>7} {'far end kbit/s':>14} {'of link':>7} {'header cap':>10} "
+          f"{'src sent':>8} {'delivered':>9} {'ratio':>6} {'(1-loss)^4':>10} {'relay drops':>11} {'max relay q':>11}")
+    for loss in (0.01, 0.0):
+        for size in SIZES:
+            r = throughput_run(loss, size, seconds)
+            print(f"{loss:>5.0%} {size:>6}B {r['bps'] / 1e3:14.1f} {r['bps'] / BANDWIDTH:7.1%} "
+                  f"{size / (size + HEADER.size):10.1%} {r['sent']:>8} {r['delivered']:>9} {r['ratio']:6.1%} "
+                  f"{(1 - loss) ** 4:10.1%} {'/'.join(map(str, r['relay_drops'])):>11} {r['relay_queued']:>11}")
+    print("  of link: payload bit/s at the far end / link bandwidth; header cap: payload / (payload + "
+          f"{HEADER.size} B mesh header); ratio: frames delivered / queued at the source;")
+    print("  relay drops: frames dropped by the send queues of Cobots 1/2/3; max relay q: most packets queued "
+          "at a relay (end of a step)")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=2000, help="frames per timing repeat")
+    parser.add_argument("--repeats", type=int, default=5, help="timing repeats (the median is shown)")
+    parser.add_argument("--seconds", type=float, default=20.0, help="sim seconds of the throughput runs")
+    args = parser.parse_args()
+    cpu_table(args.frames, args.repeats)
+    latency_table()
+    throughput_table(args.seconds)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
