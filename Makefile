@@ -30,6 +30,7 @@ integration: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m bench.lockstep_rtf
 	$(PY) -m bench.radio_links
+	$(PY) -m bench.radio_mesh
 
 # Regenerate the committed MAVLink dialect module from its XML (tests check they agree).
 dialect: $(STAMP)

@@ -271,16 +271,13 @@ def throughput_run(loss: float, payload: int, seconds: float) -> dict:
     sent = air.data_sent[HB]  # released onto the air by the source within the window
     air.run_until(end + 2_000_000)  # drain what was on its way (the source's queue too)
     delivered = {SEQ.unpack_from(p)[0] for t, p in air.inbox[far]}
-    relays = [air.nodes[n] for n in CHAIN[1:-1]]
     return {
         "bps": 8 * payload * len(in_window) / seconds,
         "sent": sent,
         "delivered": len(in_window),
         "ratio": len(delivered) / offered,  # of every frame the source queued, after the drain
-        "relay_drops": [n.tx.dropped for n in relays],
+        "relay_drops": [n.tx.dropped for n in air.relays],
         "relay_queued": air.max_queued,
-        "source_drops": src.tx.dropped,
-        "flooded": sum(n.counters.flooded for n in air.nodes.values()),
     }
 
 
