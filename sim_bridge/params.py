@@ -101,7 +101,7 @@ RADIO = [
     # "Communications": the mesh experiment held about 700 kbit/s over 4 nodes about 40 m apart.
     fparam("SIM_RADIO_PERIOD", 0.25, 0.01, 10.0, "s", "Simulation time between propagation tables on sim/links"),
     fparam("SIM_RADIO_R_OPEN", 300.0, 1.0, 100000.0, "m", "Range in the open with line of sight (assumed: low-power 2.4 GHz, dipoles)"),
-    fparam("SIM_RADIO_R_CAVE", 60.0, 1.0, 100000.0, "m", "Range in a cave with line of sight (40 m hops stay below the knee)"),
+    fparam("SIM_RADIO_R_CAVE", 80.0, 1.0, 100000.0, "m", "Range in a cave with line of sight (40 m hops well inside, a comm chain's 55 m ones below the knee)"),
     fparam("SIM_RADIO_NLOS_F", 0.3, 0.0, 1.0, "", "Range factor without line of sight (through walls or terrain)"),
     fparam("SIM_RADIO_KNEE", 0.7, 0.0, 0.99, "", "Fraction of the range up to which the loss stays at its floor"),
     fparam("SIM_RADIO_LOSS0", 0.01, 0.0, 1.0, "", "Frame loss well inside range"),

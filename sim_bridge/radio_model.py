@@ -10,7 +10,8 @@ For a pair at distance d:
 
 and a pair at d >= range is not in the table. Sources (sim_bridge/params.py, RADIO): bandwidth
 and cave range from the report's mesh experiment (4 nodes about 40 m apart, about 700 kbit/s;
-a 60 m cave range puts 40 m hops below the 70 % knee, at the floor loss); the open range, the
+an 80 m cave range puts 40 m hops well below the 70 % knee, at the floor loss, and keeps there
+the 55 m hops of a comm chain reaching 150 m deep on three relays); the open range, the
 NLOS factor, the knee and the loss floor are assumptions where the report gives no number.
 """
 

@@ -1,7 +1,7 @@
 """A Cobot's flight software flying a simulated Cobot in one process, for controller tests.
 
-No processes, no transport: the same SimVehicle and FlightSoftware the swarm runs, stepped in
-lockstep by a plain loop on simulation time.
+No processes, no transport: the same scene (terrain, lava tube), SimVehicle and FlightSoftware
+the swarm runs, stepped in lockstep by a plain loop on simulation time.
 """
 
 from __future__ import annotations
@@ -12,9 +12,8 @@ from fsw.cobot.flight import FlightSoftware
 from fsw.cobot.params import ALL as FSW_PARAMS
 from sim_bridge.airframe import Airframe
 from sim_bridge.params import ALL as SIM_PARAMS
-from sim_bridge.terrain import Terrain
+from sim_bridge.scene import build_scene
 from sim_bridge.vehicle import SimVehicle
-from sim_bridge.world import World
 
 
 class ClosedLoop:
@@ -27,8 +26,8 @@ class ClosedLoop:
             self.fsw_params.set(k, v)
         p = self.sim_params
         self.dt_usec = int(1e6 / p["SIM_RATE"])
-        terrain = Terrain(amplitude_m=p["SIM_TERR_AMP"], pad_radius_m=p["SIM_TERR_PAD"], seed=int(p["SIM_SEED"]))
-        self.world = World(self.dt_usec * 1e-6, p["SIM_GRAVITY"], terrain)
+        self.scene = build_scene(p, self.dt_usec * 1e-6)
+        self.world = self.scene.world
         af = Airframe.from_params(p)
         self.vehicle = SimVehicle(1, self.world, af, p, SOTRA_PATERA, (0.0, 5.0, af.size[2] / 2 + 0.01), soc)
         self.messages: list[tuple[int, str]] = []

@@ -58,6 +58,7 @@ class CommandHandler:
             mav.MAV_CMD_NAV_LOITER_UNLIM: lambda c: self._mode(NavState.AUTO_LOITER),
             mav.MAV_CMD_DO_SET_MODE: self._set_mode,
             mav.MAV_CMD_DO_REPOSITION: self._reposition,
+            mav.MAV_CMD_SS_COMM_CHAIN: self._comm_chain,
             mav.MAV_CMD_DO_PAUSE_CONTINUE: self._pause_continue,
             mav.MAV_CMD_MISSION_START: self._mission_start,
             mav.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_mission_current,
@@ -108,6 +109,10 @@ class CommandHandler:
         if answer.ok and math.isfinite(p[0]) and p[0] > 0:
             self.fsw.navigator.cruise_override = min(p[0], self.fsw.p["MPC_XY_VEL_MAX"])
         return answer
+
+    def _comm_chain(self, c: Command) -> Answer:
+        place, spacing, altitude, heading, lat, lon, approach = c.params
+        return self.fsw.comm_chain(lat, lon, place, spacing, altitude, heading, approach)
 
     def _amsl(self, c: Command, alt: float) -> float:
         """An altitude of a command as AMSL: COMMAND_INT's relative frames count from home."""

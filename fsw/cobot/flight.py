@@ -14,6 +14,7 @@ from typing import Callable
 
 from fsw.core.bus import Topic
 from fsw.core.params import ParamStore
+from fsw.cobot.comm_chain import chain_problem, station
 from fsw.cobot.commander import Answer, Commander
 from fsw.cobot.control.allocation import Mixer, thrust_to_output
 from fsw.cobot.control.attitude import AttitudeController
@@ -157,28 +158,69 @@ class FlightSoftware:
     # --- commands that need the vehicle's state ----------------------------------------------
     def reposition(self, lat: float, lon: float, alt: float, yaw: float, change_mode: bool) -> Answer:
         """DO_REPOSITION (MAVSDK goto_location): loiter at a global point (NaN: keep that axis)."""
-        state, home, cmd = self.state.latest, self.home.latest, self.commander
-        if state is None or home is None or not state.valid:
-            return Answer(RESULT_TEMPORARILY_REJECTED, "Reposition denied: no position estimate")
-        if not cmd.armed or self.land_detector.landed:
-            return Answer(RESULT_TEMPORARILY_REJECTED, "Reposition denied: not flying")
+        refused = self._refuse_unless_flying("Reposition")
+        if refused is not None:
+            return refused
         if not all(math.isnan(v) or math.isfinite(v) for v in (lat, lon, alt, yaw)):
             return Answer(RESULT_DENIED, "Reposition denied: infinite coordinate")
         if not (math.isnan(lat) or -90 <= lat <= 90) or not (math.isnan(lon) or -180 <= lon <= 180):
             return Answer(RESULT_DENIED, "Reposition denied: latitude or longitude out of range")
-        if cmd.nav_state is not NavState.AUTO_LOITER:
-            if not change_mode:
-                return Answer(RESULT_TEMPORARILY_REJECTED, "Reposition denied: not in HOLD")
-            answer = cmd.request_mode(NavState.AUTO_LOITER)
-            if not answer.ok:
-                return answer
-            self._follow_mode(state)
-        origin = GeoOrigin(home.lat, home.lon, home.alt)
-        north, east, up = origin.to_local(state.lat if math.isnan(lat) else lat, state.lon if math.isnan(lon) else lon,
-                                          state.alt if math.isnan(alt) else alt)
-        xy = (home.pos[0] + north, home.pos[1] + east)
-        self.navigator.reposition(state, xy, home.pos[2] - up, yaw)
+        refused = self._refuse_unless_holding("Reposition", change_mode)
+        if refused is not None:
+            return refused
+        state = self.state.latest
+        xy, z = self._local(state.lat if math.isnan(lat) else lat, state.lon if math.isnan(lon) else lon,
+                            state.alt if math.isnan(alt) else alt)
+        self.navigator.reposition(state, xy, z, yaw)
         return Answer(RESULT_ACCEPTED)
+
+    def comm_chain(self, lat: float, lon: float, place: float, spacing: float, altitude: float, heading: float,
+                   approach: float) -> Answer:
+        """MAV_CMD_SS_COMM_CHAIN: fly to station `place` of a relay chain into a cave and hold there."""
+        refused = self._refuse_unless_flying("Comm chain")
+        if refused is not None:
+            return refused
+        problem = chain_problem(place, spacing, altitude, heading, approach)
+        if not problem and not (-90 <= lat <= 90 and -180 <= lon <= 180):
+            problem = "entrance latitude or longitude out of range"
+        if problem:
+            return Answer(RESULT_DENIED, f"Comm chain denied: {problem}")
+        refused = self._refuse_unless_holding("Comm chain", change_mode=True)
+        if refused is not None:
+            return refused
+        home = self.home.latest
+        entrance, _ = self._local(lat, lon, home.alt)
+        plan = station(entrance, heading, int(place), spacing, approach)
+        self.navigator.follow(self.state.latest, plan.route, home.pos[2] - altitude)
+        return Answer(RESULT_ACCEPTED, f"Comm chain: station {int(place)} at {plan.depth:.0f} m")
+
+    def _refuse_unless_flying(self, what: str) -> Answer | None:
+        """Commands that move a flying vehicle need its position, home and the vehicle in the air."""
+        state, home = self.state.latest, self.home.latest
+        if state is None or home is None or not state.valid:
+            return Answer(RESULT_TEMPORARILY_REJECTED, f"{what} denied: no position estimate")
+        if not self.commander.armed or self.land_detector.landed:
+            return Answer(RESULT_TEMPORARILY_REJECTED, f"{what} denied: not flying")
+        return None
+
+    def _refuse_unless_holding(self, what: str, change_mode: bool) -> Answer | None:
+        """Such commands fly in HOLD: switch there when allowed (PX4's CHANGE_MODE flag)."""
+        cmd = self.commander
+        if cmd.nav_state is NavState.AUTO_LOITER:
+            return None
+        if not change_mode:
+            return Answer(RESULT_TEMPORARILY_REJECTED, f"{what} denied: not in HOLD")
+        answer = cmd.request_mode(NavState.AUTO_LOITER)
+        if not answer.ok:
+            return answer
+        self._follow_mode(self.state.latest)
+        return None
+
+    def _local(self, lat: float, lon: float, alt: float) -> tuple[tuple[float, float], float]:
+        """Local (north, east) and down of a global position, through home's geodetic origin."""
+        home = self.home.latest
+        north, east, up = GeoOrigin(home.lat, home.lon, home.alt).to_local(lat, lon, alt)
+        return (home.pos[0] + north, home.pos[1] + east), home.pos[2] - up
 
     # --- the step ----------------------------------------------------------------------------
     def step(self, s: SensorStep) -> tuple[list[float], bool]:

@@ -5,7 +5,9 @@ over to AUTO.LOITER at the takeoff point; AUTO.LOITER holds where it was entered
 stop first); AUTO.LAND holds the horizontal position and descends at MPC_LAND_SPEED near the
 ground; AUTO.RTL climbs to RTL_RETURN_ALT, returns above home at MPC_XY_CRUISE, descends to
 RTL_DESCEND_ALT and lands; AUTO.MISSION flies the MissionRunner's items (taking off first
-when it starts on the ground, as PX4 does); DESCEND lands without a position estimate.
+when it starts on the ground, as PX4 does); DESCEND lands without a position estimate. In
+AUTO.LOITER the hold point can also move along a route (the comm chain's way to its station),
+to the next point each time the vehicle is within NAV_ACC_RAD of the current one.
 Setpoints move along ramps limited by the MPC_ACC_* accelerations.
 """
 
@@ -42,6 +44,7 @@ class Navigator:
         self.goal_xy: tuple[float, float] = (0.0, 0.0)
         self.goal_z = 0.0
         self.yaw = 0.0
+        self.route: list[tuple[float, float]] = []  # hold points still to come after goal_xy (AUTO_LOITER)
         self.takeoff_alt: float | None = None  # AMSL from NAV_TAKEOFF param7, else MIS_TAKEOFF_ALT
         self.rtl_phase = RtlPhase.CLIMB
         self.finished = False  # the current mode's manoeuvre is complete (takeoff reached)
@@ -57,6 +60,7 @@ class Navigator:
     def enter(self, mode: NavState, state: VehicleState, home: Home | None) -> None:
         self.mode = mode
         self.finished = False
+        self.route = []
         x, y, z = state.pos
         self.hor.reset((x, y), (state.vel[0], state.vel[1]))
         self.ver.reset((z,), (state.vel[2],))
@@ -94,10 +98,26 @@ class Navigator:
         """DO_REPOSITION: loiter at a new point, reached along the ramps (PX4 goto)."""
         if self.mode is not NavState.AUTO_LOITER:
             self.enter(NavState.AUTO_LOITER, state, None)
+        self.route = []
         self.goal_xy = xy
         self.goal_z = z
         if math.isfinite(yaw):
             self.yaw = yaw
+
+    def follow(self, state: VehicleState, route: list[tuple[float, float]], z: float) -> None:
+        """Loiter along a route of local points at one height, holding at the last (comm chain)."""
+        if self.mode is not NavState.AUTO_LOITER:
+            self.enter(NavState.AUTO_LOITER, state, None)
+        self.route = list(route)
+        self.goal_z = z
+        self._next_leg(state)
+
+    def _next_leg(self, state: VehicleState) -> None:
+        """The route's next point becomes the hold point; the vehicle heads toward it."""
+        self.goal_xy = self.route.pop(0)
+        dn, de = self.goal_xy[0] - state.pos[0], self.goal_xy[1] - state.pos[1]
+        if math.hypot(dn, de) > HEADING_MIN_DIST_M:
+            self.yaw = math.atan2(de, dn)
 
     @property
     def landing(self) -> bool:
@@ -138,6 +158,8 @@ class Navigator:
             sp = self._rtl(state, home, dt)
             if sp is not None:
                 return sp
+        elif mode is NavState.AUTO_LOITER and self.route and math.dist(state.pos[:2], self.goal_xy) < p["NAV_ACC_RAD"]:
+            self._next_leg(state)
         return self._ramped(v_xy, v_up, v_down, dt)
 
     def _ramped(self, v_xy: float, v_up: float, v_down: float, dt: float) -> PositionSetpoint:

@@ -1,9 +1,11 @@
 """A real swarm for integration tests: `shapeshifter launch` as a user runs it.
 
 One swarm serves the whole session; it runs faster than real time. Cobot 1 flies the MAVSDK
-takeoff and mission tests, cobot 2 offboard, data-link loss and MAVProxy, cobot 3 has a nearly
-empty battery (refused arming, bad input), cobot 4 takes the failure injection and the restart. Its teardown checks what a user relies on: SIGTERM stops every process
-within the grace period with exit status 0 and leaves no orphan.
+takeoff and mission tests, cobot 2 offboard, data-link loss, link faults and MAVProxy, cobot 3
+has a nearly empty battery (refused arming, bad input), cobot 4 takes the failure injection and
+the restart; at the end cobots 1, 2, 4 and 5 fly the comm chain into the lava tube. Its teardown
+checks what a user relies on: SIGTERM stops every process within the grace period with exit
+status 0 and leaves no orphan.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import pytest
 from tests.integration.ground import wait_text
 
 LOW_BATTERY_SYSID = 3
-COBOTS = 4
+COBOTS = 5
 SPEED = "3"
 
 

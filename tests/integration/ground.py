@@ -1,5 +1,6 @@
-"""Helpers shared by integration tests: ground stations (MAVSDK, pymavlink), hostile UDP
-traffic, the swarm's processes and a Zenoh view of node status."""
+"""Helpers shared by integration tests: ground stations (MAVSDK, pymavlink, resending what the
+radio may lose), hostile UDP traffic, the swarm's processes and a Zenoh view of its keys (node
+status, the radio table, simulation time)."""
 
 from __future__ import annotations
 
@@ -70,27 +71,59 @@ class Sprayer(threading.Thread):
         self.join(5)
 
 
-async def node_status(node: str, timeout: float = 10.0, with_links: bool = False):
-    """The next SS_NODE_STATUS of `node`, read from the swarm's Zenoh router; with `with_links`
-    its SS_LINK_STATS rows (sent in the same put) are attached as `.links`."""
+async def next_frames(key: str, accept=bool, timeout: float = 10.0) -> list:
+    """The frames of the next put on `ss/titan/<key>` that `accept(frames)` takes, read from the
+    swarm's Zenoh router."""
     loop = asyncio.get_running_loop()
     got: asyncio.Future = loop.create_future()
     parser = DatagramParser()
 
-    def on_status(key: str, payload: bytes) -> None:
+    def on_put(key: str, payload: bytes) -> None:
         msgs = parser.parse(payload)
-        for msg in msgs:
-            if msg.get_msgId() == mav.MAVLINK_MSG_ID_SS_NODE_STATUS and not got.done():
-                msg.links = [m for m in msgs if m.get_msgId() == mav.MAVLINK_MSG_ID_SS_LINK_STATS]
-                if msg.links or not with_links:
-                    got.set_result(msg)
+        if not got.done() and accept(msgs):
+            got.set_result(msgs)
 
     transport = Transport().open(loop)
     try:
-        transport.subscribe(f"ss/titan/status/{node}", on_status)
+        transport.subscribe(f"ss/titan/{key}", on_put)
         return await asyncio.wait_for(got, timeout)
     finally:
         transport.close()
+
+
+def of_type(msgs: list, msg_id: int) -> list:
+    return [m for m in msgs if m.get_msgId() == msg_id]
+
+
+async def node_status(node: str, timeout: float = 10.0, with_links: bool = False):
+    """The next SS_NODE_STATUS of `node`; with `with_links` its SS_LINK_STATS rows (sent in the
+    same put) are attached as `.links`."""
+    def accept(msgs) -> bool:
+        return bool(of_type(msgs, mav.MAVLINK_MSG_ID_SS_NODE_STATUS)) and (
+            not with_links or bool(of_type(msgs, mav.MAVLINK_MSG_ID_SS_LINK_STATS)))
+
+    msgs = await next_frames(f"status/{node}", accept, timeout)
+    (status,) = of_type(msgs, mav.MAVLINK_MSG_ID_SS_NODE_STATUS)
+    status.links = of_type(msgs, mav.MAVLINK_MSG_ID_SS_LINK_STATS)
+    return status
+
+
+class SimClock:
+    """The swarm's simulation time as `sim/clock` tells it, kept current by the event loop (so a
+    thread doing blocking ground-station I/O can stamp what it receives with simulation time)."""
+
+    def __init__(self, loop: asyncio.AbstractEventLoop):
+        self.usec: int | None = None
+        self._parser = DatagramParser()
+        self._transport = Transport().open(loop)
+        self._transport.subscribe("ss/titan/sim/clock", self._on_clock)
+
+    def _on_clock(self, key: str, payload: bytes) -> None:
+        for msg in of_type(self._parser.parse(payload), mav.MAVLINK_MSG_ID_SYSTEM_TIME):
+            self.usec = msg.time_boot_ms * 1000
+
+    def close(self) -> None:
+        self._transport.close()
 
 
 def read_tlog_texts(run_dir: Path, sysid: int) -> list[str]:
@@ -177,11 +210,23 @@ class Gcs:
                 return msg
         raise AssertionError(f"no {types} matching within {timeout} s")
 
+    def request(self, fn, types, pred, timeout: float = 10.0, resend_s: float = 2.0):
+        """Send with `fn` and wait for the answer `pred` takes, sending again every `resend_s`
+        (the radio may lose the request or its answer, so a ground station retries); the answer."""
+        deadline = time.monotonic() + timeout
+        while True:
+            self.send(fn)
+            try:
+                return self.wait(types, min(resend_s, deadline - time.monotonic()), pred)
+            except AssertionError:
+                if time.monotonic() >= deadline:
+                    raise AssertionError(f"no {types} matching within {timeout} s") from None
+
     def command(self, command: int, *params: float, timeout: float = 10.0):
-        """COMMAND_LONG to the Cobot's autopilot; its COMMAND_ACK."""
+        """COMMAND_LONG to the Cobot's autopilot, resent until answered; its COMMAND_ACK."""
         p = list(params) + [0.0] * (7 - len(params))
-        self.send(lambda m: m.command_long_send(self.sysid, 1, command, 0, *p))
-        return self.wait("COMMAND_ACK", timeout, lambda m: m.command == command)
+        return self.request(lambda m: m.command_long_send(self.sysid, 1, command, 0, *p), "COMMAND_ACK",
+                            lambda m: m.command == command, timeout)
 
     def take_off(self) -> None:
         """Arm, NAV_TAKEOFF (to MIS_TAKEOFF_ALT), and wait until the Cobot holds there."""

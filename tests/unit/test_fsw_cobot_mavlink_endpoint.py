@@ -208,6 +208,8 @@ GROUND_ANSWERS = {
                              "Mode change denied: OFFBOARD: no offboard setpoint stream"),
     "reposition-landed": (mav.MAV_CMD_DO_REPOSITION, (-1, CHANGE_MODE, 0, NAN, NAN, NAN, NAN),
                           RESULT_TEMPORARILY_REJECTED, "Reposition denied: not flying"),
+    "comm-chain-landed": (mav.MAV_CMD_SS_COMM_CHAIN, (2, 50, 1.75, 270, -14.5, -40, 10),
+                          RESULT_TEMPORARILY_REJECTED, "Comm chain denied: not flying"),
     "pause": (mav.MAV_CMD_DO_PAUSE_CONTINUE, (0,), RESULT_ACCEPTED, None),
     "continue-no-mission": (mav.MAV_CMD_DO_PAUSE_CONTINUE, (1,), RESULT_TEMPORARILY_REJECTED,
                             "Mode change denied: AUTO_MISSION: no valid mission"),
@@ -445,6 +447,46 @@ def test_reposition_bad_coordinates_denied(flying):
         msgs = flying.long(mav.MAV_CMD_DO_REPOSITION, *params)
         assert answer(msgs).result == RESULT_DENIED and refusals(msgs) == [f"Reposition denied: {reason}"]
         assert flying.fsw.navigator.goal_xy == goal
+
+
+# --- MAV_CMD_SS_COMM_CHAIN ----------------------------------------------------------------------
+
+def test_comm_chain_command_int_routes_to_the_station_through_the_entrance(flying):
+    home, nav = flying.home, flying.fsw.navigator
+    lat, lon = global_of(home, -20.0, 30.0)  # an entrance 20 m south, 30 m east, the cave running west
+    msgs = flying.int(mav.MAV_CMD_SS_COMM_CHAIN, REL_INT, 3, 55, 1.75, 270,
+                      int(round(lat * 1e7)), int(round(lon * 1e7)), 15)
+    assert answer(msgs).result == RESULT_ACCEPTED
+    assert texts(msgs, mav.MAV_SEVERITY_INFO) == ["Comm chain: station 3 at 95 m"]  # 2 x 55 - 15 m in
+    x, y = home.pos[0] - 20.0, home.pos[1] + 30.0
+    assert math.dist(nav.goal_xy, (x, y + 15.0)) < 0.02  # first the start of the path, outside
+    (entrance, held) = nav.route  # then the entrance, then down the axis to the station
+    assert math.dist(entrance, (x, y)) < 0.02 and math.dist(held, (x, y - 95.0)) < 0.02
+    assert nav.goal_z == pytest.approx(home.pos[2] - 1.75, abs=0.01)
+    assert flying.fsw.commander.nav_state is NavState.AUTO_LOITER
+
+
+def test_comm_chain_command_long_agrees_and_leaves_rtl_for_hold(flying):
+    home, nav, cmd = flying.home, flying.fsw.navigator, flying.fsw.commander
+    lat, lon = global_of(home, 10.0, 0.0)
+    assert answer(flying.long(mav.MAV_CMD_NAV_RETURN_TO_LAUNCH)).result == RESULT_ACCEPTED
+    msgs = flying.long(mav.MAV_CMD_SS_COMM_CHAIN, 1, 40.0, 2.0, 0.0, lat, lon, 5.0)
+    assert answer(msgs).result == RESULT_ACCEPTED and cmd.nav_state is NavState.AUTO_LOITER
+    assert texts(msgs, mav.MAV_SEVERITY_INFO) == ["Comm chain: station 1 at -5 m"]
+    assert math.dist(nav.goal_xy, (home.pos[0] + 5.0, home.pos[1])) < 0.15 and nav.route == []
+
+
+@pytest.mark.parametrize("params,reason", [
+    ((0, 50, 1.75, 270, -14.5, -40, 10), "station 0 is not 1, 2, ..."),
+    ((2, -5, 1.75, 270, -14.5, -40, 10), "spacing -5 m is not positive"),
+    ((2, 50, 1.75, 270, 95.0, -40, 10), "entrance latitude or longitude out of range"),
+    ((2, 50, 1.75, 270, NAN, NAN, 10), "entrance latitude or longitude out of range"),
+])
+def test_comm_chain_bad_parameters_denied(flying, params, reason):
+    goal = flying.fsw.navigator.goal_xy
+    msgs = flying.long(mav.MAV_CMD_SS_COMM_CHAIN, *params)
+    assert answer(msgs).result == RESULT_DENIED and refusals(msgs) == [f"Comm chain denied: {reason}"]
+    assert flying.fsw.navigator.goal_xy == goal and flying.fsw.navigator.route == []
 
 
 # --- DO_CHANGE_SPEED ---------------------------------------------------------------------------

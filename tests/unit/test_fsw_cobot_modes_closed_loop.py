@@ -10,7 +10,7 @@ from fsw.cobot.manual_control import Sticks
 from fsw.cobot.mission import MissionItem
 from fsw.cobot.offboard import ACC_IGNORE, POS_IGNORE, YAW_IGNORE
 from fsw.cobot.topics import NavState
-from fsw.core.geo import GeoOrigin
+from fsw.core.geo import SOTRA_PATERA, GeoOrigin
 from fsw.core.rotation import q_to_euler
 from fsw.core.mavlink import mav
 from tests.closed_loop import ClosedLoop
@@ -91,6 +91,33 @@ def test_mission_do_jump_repeats(cl):
 def test_mission_refused_without_items(cl):
     answer = cl.fsw.commander.request_mode(NavState.AUTO_MISSION)
     assert not answer.ok and "no valid mission" in answer.reason
+
+
+def test_comm_chain_flies_into_the_lava_tube_clear_of_its_walls(cl):
+    """Station 2 of the default tube's chain (55 m apart from 15 m in front): 40 m in, from the pad."""
+    fsw, cave = cl.fsw, cl.scene.cave
+    take_off(cl)
+    east, north, _ = cave.world(0.0)
+    lat, lon, _ = SOTRA_PATERA.to_global(north, east, 0.0)
+    assert fsw.comm_chain(lat, lon, 2, 55.0, 1.75, cave.heading, 15.0).ok
+    held = cave.world(40.0)
+    widest, low, high, gap = 0.0, math.inf, 0.0, math.inf
+
+    def flown():
+        nonlocal widest, low, high, gap
+        e, n, up = cl.vehicle.state[0]
+        along, across = cave.local(e, n)
+        if abs(across) >= cave.width / 2:  # not in line with the opening: how close to the walls
+            gap = min(gap, float(cave.footprint_distance(e, n)))
+        elif along >= 0:  # in the tube
+            widest, low, high = max(widest, abs(across)), min(low, up), max(high, up)
+        return not fsw.navigator.route and math.dist((e, n), held[:2]) < 0.5 and math.hypot(*fsw.state.latest.vel[:2]) < 0.1
+
+    assert cl.run(300.0, until=flown), "never held at the station"
+    assert fsw.commander.nav_state is NavState.AUTO_LOITER
+    assert widest < cave.width / 2 - 1.5  # the body (0.4 m) stays well off the side walls
+    assert 1.0 < low and high < cave.height - 1.0  # and off floor and roof, at 1.75 m above home
+    assert gap > 2.0  # on the way to the entrance it passed the corner of the tube with room to spare
 
 
 def test_offboard_velocity_then_loss_holds(cl):

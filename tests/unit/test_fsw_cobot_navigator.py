@@ -100,6 +100,41 @@ def test_loiter_ramps_at_cruise_speed(nav, params):
     assert max(speeds) == pytest.approx(params["MPC_XY_CRUISE"])
 
 
+def test_route_moves_the_hold_point_as_each_point_is_reached(nav, params):
+    nav.enter(NavState.AUTO_TAKEOFF, vs(), HOME)
+    route = [(10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]
+    nav.follow(vs((0.0, 0.0, -2.5)), route, -1.75)
+    assert nav.mode is NavState.AUTO_LOITER and nav.goal_xy == route[0] and nav.goal_z == -1.75
+    assert nav.route == route[1:] and nav.yaw == pytest.approx(0.0)  # heading for the first point
+    goals, pos = [route[0]], (0.0, 0.0, -2.5)
+    for _ in range(6000):  # a vehicle that sits on its setpoint
+        sp = nav.update(vs(pos), HOME, False, DT)
+        pos = sp.pos
+        if goals[-1] != nav.goal_xy:
+            goals.append(nav.goal_xy)
+    assert goals == route and not nav.route  # each in turn, holding at the last
+    assert sp.pos == pytest.approx((0.0, 10.0, -1.75)) and sp.vel == pytest.approx((0, 0, 0))
+    assert nav.yaw == pytest.approx(math.pi, abs=0.15)  # the last leg runs south (from within NAV_ACC_RAD)
+
+
+def test_route_waits_for_the_vehicle(nav, params):
+    nav.follow(vs((0.0, 0.0, -2.0)), [(10.0, 0.0), (20.0, 0.0)], -2.0)
+    for _ in range(3000):  # the setpoint reaches the first point; the vehicle stays behind
+        nav.update(vs((10.0 - 1.5 * params["NAV_ACC_RAD"], 0.0, -2.0)), HOME, False, DT)
+    assert nav.goal_xy == (10.0, 0.0)
+    nav.update(vs((10.0 - 0.5 * params["NAV_ACC_RAD"], 0.0, -2.0)), HOME, False, DT)
+    assert nav.goal_xy == (20.0, 0.0)
+
+
+def test_a_new_mode_or_reposition_drops_the_route(nav):
+    nav.follow(vs(), [(10.0, 0.0), (20.0, 0.0)], -2.0)
+    nav.reposition(vs(), (5.0, 5.0), -3.0, math.nan)
+    assert nav.route == [] and nav.goal_xy == (5.0, 5.0)
+    nav.follow(vs(), [(10.0, 0.0), (20.0, 0.0)], -2.0)
+    nav.enter(NavState.AUTO_LOITER, vs((1.0, 1.0, -2.0)), HOME)
+    assert nav.route == [] and nav.goal_xy == (1.0, 1.0)
+
+
 @pytest.mark.parametrize("height,speed_param", [(2.0, "MPC_LAND_SPEED"), (20.0, "MPC_Z_VEL_MAX_DN")])
 def test_land_descent_speed(nav, params, height, speed_param):
     state = vs((1.0, 2.0, -height))

@@ -22,11 +22,13 @@ def table(model, positions, los=True, in_cave=()):
 
 
 def test_defaults_follow_the_mesh_experiment(model):
-    # 4 nodes about 40 m apart at about 700 kbit/s: a 40 m hop in a cave sits at the floor loss.
-    link = model.link(1, 2, 40.0, True, True)
-    assert link.bandwidth == 700000
-    assert link.loss == pytest.approx(0.01)
-    assert 50.0 <= model.range_cave <= 60.0
+    # 4 nodes about 40 m apart at about 700 kbit/s: a 40 m hop in a cave sits at the floor loss,
+    # and so do the 55 m hops of a comm chain reaching 150 m deep on three relays.
+    for hop in (40.0, 55.0):
+        link = model.link(1, 2, hop, True, True)
+        assert link.bandwidth == 700000
+        assert link.loss == pytest.approx(0.01)
+    assert model.link(1, 2, 80.0, True, True) is None  # two 40 m hops: out of range
     assert model.range_open > model.range_cave
 
 

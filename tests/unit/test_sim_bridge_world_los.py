@@ -100,6 +100,17 @@ def test_table_of_a_comm_chain(links, scene):
     assert table[2, 3].los and table[2, 3].environment == mav.SS_RADIO_ENV_CAVE
 
 
+def test_table_of_a_comm_chain_150_m_deep_on_three_relays(links, scene):
+    """Stations as the integration test commands them (MAV_CMD_SS_COMM_CHAIN: 55 m apart from 15 m in
+    front of the entrance, 1.75 m above a home on the pad): a line Home-base - 1 - 2 - 3 - 4."""
+    bodies = {k: scene.cave.world(-15.0 + 55.0 * (k - 1), 0.0, 1.86) for k in range(1, 5)}
+    table = {(l.a, l.b): l for l in links.table(bodies)}
+    assert set(table) == {(1, HOMEBASE_NODE), (1, 2), (2, 3), (3, 4)}
+    assert all(l.los and l.loss == pytest.approx(0.01) and l.bandwidth == 700000 for l in table.values())
+    assert table[1, HOMEBASE_NODE].environment == mav.SS_RADIO_ENV_OPEN
+    assert scene.world.line_of_sight([(HOMEBASE, links.antennas(bodies)[4])]) == [False]
+
+
 def test_table_round_trip_through_datagram_parser(links, scene):
     table = links.table(chain_bodies(scene.cave))
     codec = Codec(251, 0)

@@ -1,12 +1,25 @@
 <?xml version="1.0"?>
-<!-- Shapeshifter dialect: common.xml plus the Shapeshifter's own messages.
-     Message ids of this dialect come from the free range 53000-53099 (no dialect shipped with
-     pymavlink uses it); enums are prefixed SS_. -->
+<!-- Shapeshifter dialect: common.xml plus the Shapeshifter's own messages and commands.
+     Message ids of this dialect come from the free range 53000-53099, command ids (MAV_CMD
+     entries, merged into common's enum by mavgen) from 53100-53199: no dialect shipped with
+     pymavlink uses either. Enums and commands are prefixed SS_. -->
 <mavlink>
   <include>common.xml</include>
   <version>1</version>
   <dialect>53</dialect>
   <enums>
+    <enum name="MAV_CMD">
+      <entry value="53100" name="MAV_CMD_SS_COMM_CHAIN" hasLocation="true" isDestination="true">
+        <description>Comm-chain: fly to this Cobot's station of a relay chain into a cave and hold there, so that the deepest Cobot keeps its link to the Home-base through the others. The path runs along the cave's axis from a start param7 m in front of the entrance (outside, where a relay sees both the Home-base and down the tube); station k is (k - 1) x param2 along it from its start. The Cobot flies to the path's start, then (for a station inside) to the entrance and down the axis to its station, at param3, in AUTO_LOITER (Hold). Needs the vehicle flying.</description>
+        <param index="1" label="Station" minValue="1" increment="1">This Cobot's place in the chain: 1 at the entrance (the path's start) ... n the deepest.</param>
+        <param index="2" label="Spacing" units="m" minValue="0">Distance between consecutive stations along the path.</param>
+        <param index="3" label="Altitude" units="m" minValue="0">Altitude above home of the whole route (inside: above the cave floor, which is at ground level).</param>
+        <param index="4" label="Heading" units="deg" minValue="0" maxValue="360">Direction of the cave's axis from the entrance inward, clockwise from north.</param>
+        <param index="5" label="Latitude">Latitude of the middle of the entrance (COMMAND_INT: degrees x 1e7 in x).</param>
+        <param index="6" label="Longitude">Longitude of the middle of the entrance (COMMAND_INT: degrees x 1e7 in y).</param>
+        <param index="7" label="Approach" units="m" minValue="0">How far in front of the entrance, outside, the path starts.</param>
+      </entry>
+    </enum>
     <enum name="SS_NODE_KIND">
       <description>Kind of process in a Shapeshifter swarm.</description>
       <entry value="0" name="SS_NODE_KIND_SIM"><description>The physics simulator (owns simulation time).</description></entry>
