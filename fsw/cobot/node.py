@@ -32,6 +32,9 @@ log = logging.getLogger("cobot")
 STATUS_PERIOD_US = 1_000_000
 TRUTH_LOG_PERIOD_US = 100_000
 RADIO_STATUS_PERIOD_S = 1.0
+# Frames of 5 steps go out as one radio packet: every node hears every transmission, so packets
+# per second, not bytes, are what a swarm's air costs.
+RADIO_BATCH_US = 20_000
 COMMANDS = (mav.MAVLINK_MSG_ID_COMMAND_LONG, mav.MAVLINK_MSG_ID_COMMAND_INT)
 
 
@@ -65,6 +68,7 @@ class CobotNode:
         self._wake = asyncio.Event()
         self._next_status = 0
         self._next_truth_log = 0
+        self._next_flush = 0
 
     def _on_sensor(self, key: str, payload: bytes) -> None:
         self._latest = payload
@@ -131,7 +135,9 @@ class CobotNode:
                 for delivered in self.radio.poll(step.time_usec):
                     self._on_radio(delivered)
                 self.endpoint.after_step(step.time_usec)
-                self._flush(self.fsw.injector.mavlink_signal_off)
+                if step.time_usec >= self._next_flush:  # one radio packet per 20 ms, not per step
+                    self._next_flush = step.time_usec + RADIO_BATCH_US
+                    self._flush(self.fsw.injector.mavlink_signal_off)
                 if step.time_usec >= self._next_truth_log:
                     self._next_truth_log = step.time_usec + TRUTH_LOG_PERIOD_US
                     self._log_truth(msgs)
