@@ -11,9 +11,10 @@ from __future__ import annotations
 import argparse
 import time
 
+from fsw.core.keys import SIM_SYSID
 from fsw.core.mavlink import Codec
 from fsw.core.params import ParamStore
-from sim_bridge.bridge import SIM_SYSID, spawn_point
+from sim_bridge.bridge import spawn_point
 from sim_bridge.params import ALL
 from sim_bridge.radio_links import RadioLinks
 from sim_bridge.radio_model import RadioModel, encode_links, pairs

@@ -20,11 +20,11 @@ import numpy as np
 
 from fsw.cobot.topics import NavState
 from fsw.core.geo import GeoOrigin
+from fsw.core.keys import SIM_SYSID
 from fsw.core.mavlink import MAVLinkMessage, mav, px4_mode_parts
 from fsw.core.rotation import q_to_euler
 from fsw.core.tlog import Record
 
-SIM_SYSID = 251  # sim_bridge.bridge.SIM_SYSID, the source of ground truth (not imported: it pulls in pybullet)
 UINT16_UNKNOWN = 65535
 TLOG_NAME = re.compile(r"cobot-(\d+)\.tlog")
 Sample = tuple[float, MAVLinkMessage]

@@ -14,7 +14,7 @@ import logging
 import time
 
 from fsw.core.geo import GeoOrigin
-from fsw.core.keys import SIM_NODE, Keys, sysid_of_cobot_node
+from fsw.core.keys import SIM_NODE, SIM_SYSID, Keys, sysid_of_cobot_node
 from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.node_status import encode_status
 from fsw.core.params import ParamStore
@@ -29,7 +29,6 @@ from sim_bridge.vehicle import SimVehicle
 
 log = logging.getLogger("sim")
 
-SIM_SYSID = 251  # internal source id of HIL frames; never seen on a ground-control link
 CLOCK_DIVIDER = 5  # sim/clock at SIM_RATE / 5
 SPAWN_SPACING_M = 2.0
 SPAWN_COLUMNS = 8

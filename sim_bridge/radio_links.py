@@ -2,15 +2,16 @@
 
 A Cobot's antenna sits `antenna_up` above its body centre (on top of the body, whatever its
 attitude); the Home-base's is a fixed point on its mast. The radio node of Cobot K is K, the
-Home-base's is HOMEBASE_NODE.
+Home-base's is HOMEBASE_SYSID.
 """
 
 from __future__ import annotations
 
 from typing import Mapping
 
+from fsw.core.keys import HOMEBASE_SYSID
 from sim_bridge.cave import Cave
-from sim_bridge.radio_model import HOMEBASE_NODE, Link, RadioModel, Vec, pairs
+from sim_bridge.radio_model import Link, RadioModel, Vec, pairs
 from sim_bridge.world import World
 
 
@@ -25,7 +26,7 @@ class RadioLinks:
     def antennas(self, bodies: Mapping[int, Vec]) -> dict[int, Vec]:
         """Antenna point of every radio node, from the Cobots' body centres (ENU)."""
         nodes = {sysid: (e, n, u + self.antenna_up) for sysid, (e, n, u) in bodies.items()}
-        nodes[HOMEBASE_NODE] = self.homebase_antenna
+        nodes[HOMEBASE_SYSID] = self.homebase_antenna
         return nodes
 
     def table(self, bodies: Mapping[int, Vec]) -> list[Link]:

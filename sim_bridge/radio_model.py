@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from itertools import combinations
 from typing import Iterable, Mapping
 
+from fsw.core.keys import HOMEBASE_SYSID
 from fsw.core.mavlink import Codec, mav
 
-HOMEBASE_NODE = 200  # the Home-base's MAVLink system id, its number as a radio node
 
 Vec = tuple[float, float, float]
 Pair = tuple[int, int]

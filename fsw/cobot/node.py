@@ -15,11 +15,11 @@ import logging
 import time
 from pathlib import Path
 
-from fsw.core.keys import Keys, cobot_node
+from fsw.core.keys import HOMEBASE_SYSID, Keys, cobot_node
 from fsw.core.mavlink import DatagramParser, mav
 from fsw.core.node_status import encode_status
 from fsw.core.params import ParamStore
-from fsw.core.radio_port import HOMEBASE_RADIO, RadioPort
+from fsw.core.radio_port import RadioPort
 from fsw.core.tlog import TlogWriter
 from fsw.core.transport import Transport
 from fsw.cobot.commands import command_of
@@ -99,7 +99,7 @@ class CobotNode:
             for frame in self._outbox:
                 self._log(frame)
             # a Cobot's frames are for the ground: all go to the homebase's gateway
-            if not self.radio.send(b"".join(self._outbox), HOMEBASE_RADIO):
+            if not self.radio.send(b"".join(self._outbox), HOMEBASE_SYSID):
                 self.radio_queue_full += 1
         self._outbox.clear()
 
@@ -165,7 +165,7 @@ class CobotNode:
         rows = self.radio.stats()
         if not rows:
             return None
-        row = next((r for r in rows if r.peer == HOMEBASE_RADIO), max(rows, key=lambda r: r.delivered))
+        row = next((r for r in rows if r.peer == HOMEBASE_SYSID), max(rows, key=lambda r: r.delivered))
         heard = row.delivered + row.lost
         rssi = int(254 * row.delivered / heard) if heard else 0
         tx = self.radio.mesh.tx

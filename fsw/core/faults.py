@@ -23,11 +23,10 @@ import struct
 from dataclasses import dataclass, replace
 from typing import Iterable, Iterator, Mapping
 
-from fsw.core.keys import HOMEBASE_NODE, cobot_node, sysid_of_cobot_node
+from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, cobot_node, sysid_of_cobot_node
 from fsw.core.mavlink import Codec, MAVLinkMessage, mav
 
 ALL_NODES = 0
-HOMEBASE_ID = 200  # the homebase's MAVLink system id (fsw/homebase/node.py), its radio node
 MAX_COBOT_ID = 199
 MAX_FAULT_ID = 0xFFFF  # fault_id is a uint16_t; 0 is never used
 
@@ -63,11 +62,11 @@ def parse_node(text: str) -> int:
     if name == "all":
         return ALL_NODES
     if name == HOMEBASE_NODE:
-        return HOMEBASE_ID
+        return HOMEBASE_SYSID
     cobot = sysid_of_cobot_node(name)
     if cobot is not None and 1 <= cobot <= MAX_COBOT_ID:
         return cobot
-    if not (name.isdigit() and 1 <= int(name) <= HOMEBASE_ID):
+    if not (name.isdigit() and 1 <= int(name) <= HOMEBASE_SYSID):
         raise FaultError(f"unknown node {text!r}: use cobot-1..cobot-{MAX_COBOT_ID}, homebase, a system id or all")
     return int(name)
 
@@ -75,7 +74,7 @@ def parse_node(text: str) -> int:
 def node_name(node: int) -> str:
     if node == ALL_NODES:
         return "all"
-    return HOMEBASE_NODE if node == HOMEBASE_ID else cobot_node(node)
+    return HOMEBASE_NODE if node == HOMEBASE_SYSID else cobot_node(node)
 
 
 def parse_link(text: str) -> tuple[int, int]:
@@ -117,8 +116,8 @@ def _not_negative(what: str, value: float) -> None:
 
 def _check_scope(node_a: int, node_b: int) -> None:
     for node in (node_a, node_b):
-        if not ALL_NODES <= node <= HOMEBASE_ID:
-            raise FaultError(f"node {node} is not a radio node (cobots 1..{MAX_COBOT_ID}, homebase {HOMEBASE_ID})")
+        if not ALL_NODES <= node <= HOMEBASE_SYSID:
+            raise FaultError(f"node {node} is not a radio node (cobots 1..{MAX_COBOT_ID}, homebase {HOMEBASE_SYSID})")
     if node_b != ALL_NODES and node_a in (ALL_NODES, node_b):
         raise FaultError(f"a link needs two different nodes, not {node_name(node_a)}-{node_name(node_b)}")
 

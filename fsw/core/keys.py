@@ -57,6 +57,8 @@ def cobot_node(sysid: int) -> str:
 
 HOMEBASE_NODE = "homebase"
 SIM_NODE = "sim"
+HOMEBASE_SYSID = 200  # the Home-base's MAVLink system id, also its number as a radio node
+SIM_SYSID = 251  # source id of the sim bridge's HIL frames; never seen on a ground-control link
 
 
 def sysid_of_cobot_node(node: str) -> int | None:

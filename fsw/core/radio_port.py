@@ -19,7 +19,6 @@ from fsw.core.transport import Transport
 
 log = logging.getLogger("radio")
 
-HOMEBASE_RADIO = 200  # the homebase's radio node is its MAVLink system id
 
 
 class RadioPort:

@@ -12,16 +12,15 @@ import asyncio
 import logging
 
 from fsw.core.faults import encode_table
-from fsw.core.keys import HOMEBASE_NODE, Keys
+from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, Keys
 from fsw.core.mavlink import RESULT_UNSUPPORTED, Codec, DatagramParser, MAVLinkMessage, frame_target, mav
 from fsw.core.node_status import encode_status
-from fsw.core.radio_port import HOMEBASE_RADIO, RadioPort
+from fsw.core.radio_port import RadioPort
 from fsw.core.transport import Transport
 from fsw.homebase.gateway import Gateway
 
 log = logging.getLogger("homebase")
 
-HOMEBASE_SYSID = 200
 HOMEBASE_COMPID = mav.MAV_COMP_ID_ONBOARD_COMPUTER
 HEARTBEAT_US = 1_000_000
 STATUS_US = 1_000_000
@@ -36,7 +35,7 @@ class HomebaseNode:
         self.clock_parser = DatagramParser()
         self.radio_parser = DatagramParser()
         self.gateway = Gateway(instances, self._to_swarm, self._on_local, port_offset=port_offset)
-        self.radio = RadioPort(HOMEBASE_NODE, HOMEBASE_RADIO, seed=HOMEBASE_RADIO)
+        self.radio = RadioPort(HOMEBASE_NODE, HOMEBASE_SYSID, seed=HOMEBASE_SYSID)
         self.time_usec = 0
         self.radio_queue_full = 0
         self._next_heartbeat = 0

@@ -16,7 +16,7 @@ from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
 
 from fsw.core.mavlink import mav
-from fsw.core.radio_port import HOMEBASE_RADIO
+from fsw.core.keys import HOMEBASE_SYSID
 from tests.integration.conftest import COBOTS
 from tests.integration.ground import Gcs, first, mavsdk_drone, node_status, read_tlog_texts
 
@@ -48,7 +48,7 @@ async def insist(call, attempts: int = 6):
 async def link_to_homebase(node: str):
     """The node's SS_LINK_STATS row for its link to the homebase."""
     status = await node_status(node, with_links=True)
-    return next(row for row in status.links if row.peer == HOMEBASE_RADIO)
+    return next(row for row in status.links if row.peer == HOMEBASE_SYSID)
 
 
 async def test_mavsdk_flies_through_30_percent_loss_and_the_stats_show_it(swarm):

@@ -20,7 +20,7 @@ from fsw.cobot.topics import NavState
 from fsw.core.geo import SOTRA_PATERA
 from fsw.core.mavlink import mav
 from fsw.core.params import ParamStore
-from fsw.core.radio_port import HOMEBASE_RADIO
+from fsw.core.keys import HOMEBASE_SYSID
 from sim_bridge.params import ALL as SIM_PARAMS
 from sim_bridge.scene import build_scene
 from tests.integration.ground import Gcs, SimClock, mode_is, next_frames, node_status, of_type
@@ -129,9 +129,9 @@ async def test_a_cobot_150_m_into_the_tube_stays_connected_through_three_relays(
         links = of_type(await next_frames("sim/links"), mav.MAVLINK_MSG_ID_SS_RADIO_LINK)
         table = {(m.node_a, m.node_b): m for m in links}
         assert [pair for pair in table if DEEPEST in pair] == [(CHAIN[2], DEEPEST)]
-        hops = [(CHAIN[0], HOMEBASE_RADIO)] + list(zip(CHAIN, CHAIN[1:]))
+        hops = [(CHAIN[0], HOMEBASE_SYSID)] + list(zip(CHAIN, CHAIN[1:]))
         assert all(table[hop].los and table[hop].loss < 0.02 for hop in hops), table
-        assert [pair for pair in table if HOMEBASE_RADIO in pair and set(pair) & set(CHAIN[1:])] == []
+        assert [pair for pair in table if HOMEBASE_SYSID in pair and set(pair) & set(CHAIN[1:])] == []
         # and what its radio hears: only that neighbour, while the Home-base does not hear it at all
         heard = (await node_status(f"cobot-{DEEPEST}", with_links=True)).links
         assert {row.peer for row in heard if row.rx_rate > 0} == {CHAIN[2]}

@@ -3,10 +3,11 @@
 import pytest
 
 from fsw.core.faults import (
-    ALL_NODES, BANDWIDTH, BLACKOUT, CORRUPTION, DUPLICATION, HOMEBASE_ID, LATENCY, LOSS, MAX_FAULT_ID, PARTITION,
+    ALL_NODES, BANDWIDTH, BLACKOUT, CORRUPTION, DUPLICATION, LATENCY, LOSS, MAX_FAULT_ID, PARTITION,
     Fault, FaultError, FaultTable, decode_table, describe, encode_table, fault_from, node_name, parse_group,
     parse_link, parse_node, timed,
 )
+from fsw.core.keys import HOMEBASE_SYSID
 from fsw.core.mavlink import Codec, DatagramParser, mav
 
 
@@ -22,7 +23,7 @@ def round_trip(codec, table):
 # --- node names ----------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("text, node", [("cobot-3", 3), ("3", 3), (" cobot-12 ", 12), ("cobot-199", 199),
-                                        ("homebase", HOMEBASE_ID), ("200", 200), ("all", ALL_NODES)])
+                                        ("homebase", HOMEBASE_SYSID), ("200", 200), ("all", ALL_NODES)])
 def test_parse_node(text, node):
     assert parse_node(text) == node
 

@@ -4,8 +4,9 @@ import math
 
 import pytest
 
+from fsw.core.keys import HOMEBASE_SYSID
 from fsw.core.mavlink import mav
-from sim_bridge.radio_model import HOMEBASE_NODE, RadioModel, pairs
+from sim_bridge.radio_model import RadioModel, pairs
 
 OPEN, CAVE = mav.SS_RADIO_ENV_OPEN, mav.SS_RADIO_ENV_CAVE
 
@@ -83,15 +84,15 @@ def test_bandwidth_degrades_toward_the_edge(model, sim_params):
 
 
 def test_pairs_are_unordered_a_below_b_and_complete():
-    assert pairs([HOMEBASE_NODE, 3, 1, 2]) == [(1, 2), (1, 3), (1, 200), (2, 3), (2, 200), (3, 200)]
+    assert pairs([HOMEBASE_SYSID, 3, 1, 2]) == [(1, 2), (1, 3), (1, 200), (2, 3), (2, 200), (3, 200)]
 
 
 def test_table_holds_each_pair_once_with_a_below_b(model):
-    positions = {HOMEBASE_NODE: (0.0, 0.0, 1.5), 5: (10.0, 0.0, 0.2), 2: (0.0, 20.0, 0.2), 9: (3.0, 4.0, 0.2)}
+    positions = {HOMEBASE_SYSID: (0.0, 0.0, 1.5), 5: (10.0, 0.0, 0.2), 2: (0.0, 20.0, 0.2), 9: (3.0, 4.0, 0.2)}
     links = table(model, positions)
     assert [(l.a, l.b) for l in links] == pairs(positions)
     assert all(l.a < l.b for l in links)
-    link = next(l for l in links if (l.a, l.b) == (9, HOMEBASE_NODE))
+    link = next(l for l in links if (l.a, l.b) == (9, HOMEBASE_SYSID))
     assert link.distance == pytest.approx(math.dist((3.0, 4.0, 0.2), (0.0, 0.0, 1.5)))
 
 
@@ -118,5 +119,5 @@ def test_line_of_sight_is_taken_per_pair(model):
 
 
 def test_deterministic(model, sim_params):
-    positions = {1: (0.0, 0.0, 0.0), 2: (250.0, 1.0, 2.0), HOMEBASE_NODE: (12.0, 5.0, 1.5)}
+    positions = {1: (0.0, 0.0, 0.0), 2: (250.0, 1.0, 2.0), HOMEBASE_SYSID: (12.0, 5.0, 1.5)}
     assert table(model, positions) == table(RadioModel(sim_params), positions)

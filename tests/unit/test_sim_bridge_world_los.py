@@ -3,11 +3,12 @@ propagation table built from it, through SS_RADIO_LINK frames and back."""
 
 import pytest
 
+from fsw.core.keys import HOMEBASE_SYSID
 from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.params import ParamStore
 from sim_bridge.params import ALL
 from sim_bridge.radio_links import RadioLinks
-from sim_bridge.radio_model import HOMEBASE_NODE, RadioModel, encode_links
+from sim_bridge.radio_model import RadioModel, encode_links
 from sim_bridge.scene import build_scene
 from sim_bridge.world import RAY_BATCH
 
@@ -90,12 +91,12 @@ def test_table_of_a_comm_chain(links, scene):
         hop = table[a, a + 1]
         assert hop.los and hop.environment == mav.SS_RADIO_ENV_CAVE
         assert hop.distance == pytest.approx(40.0) and hop.loss == pytest.approx(0.01)
-    assert not any(HOMEBASE_NODE in pair and min(pair) >= 3 for pair in table)  # in the cave: relays only
+    assert not any(HOMEBASE_SYSID in pair and min(pair) >= 3 for pair in table)  # in the cave: relays only
     assert (3, 5) not in table  # 80 m in a cave: out of range
-    pad = table[1, HOMEBASE_NODE]
+    pad = table[1, HOMEBASE_SYSID]
     assert pad.los and pad.environment == mav.SS_RADIO_ENV_OPEN and pad.loss == pytest.approx(0.01)
     assert pad.distance == pytest.approx(((5.0**2) + (1.5 - 0.2) ** 2) ** 0.5)
-    gate = table[2, HOMEBASE_NODE]  # the Cobot in front of the entrance links the chain to the Home-base
+    gate = table[2, HOMEBASE_SYSID]  # the Cobot in front of the entrance links the chain to the Home-base
     assert gate.los and gate.environment == mav.SS_RADIO_ENV_OPEN
     assert table[2, 3].los and table[2, 3].environment == mav.SS_RADIO_ENV_CAVE
 
@@ -105,9 +106,9 @@ def test_table_of_a_comm_chain_150_m_deep_on_three_relays(links, scene):
     front of the entrance, 1.75 m above a home on the pad): a line Home-base - 1 - 2 - 3 - 4."""
     bodies = {k: scene.cave.world(-15.0 + 55.0 * (k - 1), 0.0, 1.86) for k in range(1, 5)}
     table = {(l.a, l.b): l for l in links.table(bodies)}
-    assert set(table) == {(1, HOMEBASE_NODE), (1, 2), (2, 3), (3, 4)}
+    assert set(table) == {(1, HOMEBASE_SYSID), (1, 2), (2, 3), (3, 4)}
     assert all(l.los and l.loss == pytest.approx(0.01) and l.bandwidth == 700000 for l in table.values())
-    assert table[1, HOMEBASE_NODE].environment == mav.SS_RADIO_ENV_OPEN
+    assert table[1, HOMEBASE_SYSID].environment == mav.SS_RADIO_ENV_OPEN
     assert scene.world.line_of_sight([(HOMEBASE, links.antennas(bodies)[4])]) == [False]
 
 
