@@ -23,7 +23,7 @@ import struct
 from dataclasses import dataclass, replace
 from typing import Iterable, Iterator, Mapping
 
-from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, cobot_node, sysid_of_cobot_node
+from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, radio_node_name, sysid_of_cobot_node
 from fsw.core.mavlink import Codec, MAVLinkMessage, mav
 
 ALL_NODES = 0
@@ -74,7 +74,7 @@ def parse_node(text: str) -> int:
 def node_name(node: int) -> str:
     if node == ALL_NODES:
         return "all"
-    return HOMEBASE_NODE if node == HOMEBASE_SYSID else cobot_node(node)
+    return radio_node_name(node)
 
 
 def parse_link(text: str) -> tuple[int, int]:

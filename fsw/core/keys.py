@@ -24,7 +24,12 @@ class Keys:
         return f"{self.root}/hil/{sysid}/actuator"
 
     def radio(self, node: str) -> str:
+        """What `node` transmits for every radio in range: beacons and floods."""
         return f"{self.root}/radio/{node}"
+
+    def radio_to(self, node: str, next_hop: str) -> str:
+        """What `node` transmits for one radio, `next_hop`: unicast, which no other radio takes in."""
+        return f"{self.root}/radio/{node}/{next_hop}"
 
     def status(self, node: str) -> str:
         return f"{self.root}/status/{node}"
@@ -59,6 +64,11 @@ HOMEBASE_NODE = "homebase"
 SIM_NODE = "sim"
 HOMEBASE_SYSID = 200  # the Home-base's MAVLink system id, also its number as a radio node
 SIM_SYSID = 251  # source id of the sim bridge's HIL frames; never seen on a ground-control link
+
+
+def radio_node_name(node: int) -> str:
+    """The node name of a radio node number (a MAVLink system id)."""
+    return HOMEBASE_NODE if node == HOMEBASE_SYSID else cobot_node(node)
 
 
 def sysid_of_cobot_node(node: str) -> int | None:

@@ -1,7 +1,8 @@
 """The radio layer of a flight-software node: what a real mesh radio lets through, and relaying.
 
-Every node puts its transmissions on its own `radio/<node>` key (the air) and hears every other
-node's; this module decides what a node actually receives, and relays for the others. It is pure
+Every node puts its transmissions on the air (its own Zenoh keys, `fsw.core.radio_port`) and
+hears the other nodes' floods and their unicast for it; this module decides what a node actually
+receives, and relays for the others. It is pure
 logic on simulation time (µs, passed in by the caller) with randomness from a seeded
 `random.Random`, so a run repeats exactly and tests need no process or network:
 
@@ -43,7 +44,7 @@ SEQ_MASK = 0xFFFF
 
 # magic, kind, src, dst, tx, next_hop, seq, ttl, payload length (little-endian, 11 bytes)
 HEADER = struct.Struct("<BBBBBBHBH")
-_NEXT_HOP_AT = 5  # byte offset of next_hop, read by the sender's statistics without decoding
+_NEXT_HOP_AT = 5  # byte offset of next_hop
 
 
 class RadioError(ValueError):
@@ -82,6 +83,11 @@ def decode_packet(data: bytes) -> Packet:
     if length != len(data) - HEADER.size:
         raise RadioError(f"header says {length} payload bytes, {len(data) - HEADER.size} present")
     return Packet(kind, src, dst, tx, next_hop, seq, ttl, bytes(data[HEADER.size:]))
+
+
+def next_hop_of(packet: bytes) -> int:
+    """The next_hop of an encoded packet, read without decoding it (what the air needs to know)."""
+    return packet[_NEXT_HOP_AT]
 
 
 def encode_beacon(ratios: dict[int, float]) -> bytes:
@@ -716,6 +722,8 @@ class MeshNode:
             beacon = Packet(BEACON, self.node, BROADCAST, self.node, BROADCAST, self._next_seq(BEACON),
                             self.max_hops, encode_beacon(self.neighbours.ratios()))
             self.tx.enqueue(encode_packet(beacon), now, control=True)
+        if not self.tx.queued:
+            return []  # most steps: the rate (a look at every link) is not needed
         sent = self.tx.due(now, channel_rate(self.node, self.links, self.faults, now))
         for packet in sent:
             self._count_sent(packet, now)
@@ -745,7 +753,7 @@ class MeshNode:
         if p.next_hop == BROADCAST:
             return self._on_flood(p, now)
         if p.next_hop != self.node:
-            return None  # overheard: unicast for another relay
+            return None  # unicast for another relay, overheard (the swarm's air does not bring these)
         if p.dst == self.node:
             return p.payload
         if p.ttl == 0:
@@ -785,7 +793,7 @@ class MeshNode:
         self.tx.enqueue(encode_packet(p._replace(tx=self.node, next_hop=next_hop, ttl=p.ttl - 1)), now, control)
 
     def _count_sent(self, packet: bytes, now: int) -> None:
-        hop = packet[_NEXT_HOP_AT]
+        hop = next_hop_of(packet)
         peers = [peer for peer, _ in self.links.peers(self.node, now)] if hop == BROADCAST else [hop]
         for peer in peers:
             stats = self.book.peer(peer)

@@ -1,10 +1,13 @@
 """A node's radio on the swarm's air: the thin I/O wrapper around `radio.MeshNode`.
 
-Every node transmits on its own key `radio/<node>` and hears every other node's key; whether a
-transmission is actually received is the mesh layer's decision, from the simulator's
-propagation table (`sim/links`) and the injected faults (`ctl/faults`), both kept here as
-their latest value. Time is the node's simulation time, passed to `poll`. Zenoh callbacks only
-store bytes (they arrive in the asyncio loop); `poll` does the work once per step.
+A node transmits floods and beacons on `radio/<node>`, which every other node hears, and unicast
+on `radio/<node>/<next hop>`, which only that next hop hears: a radio drops unicast for another
+node anyway, and leaving it out keeps the air's cost linear in the swarm's traffic instead of
+multiplying it by the number of nodes. Whether a transmission is actually received is the mesh
+layer's decision, from the simulator's propagation table (`sim/links`) and the injected faults
+(`ctl/faults`), both kept here as their latest value. Time is the node's simulation time, passed
+to `poll`. What arrives on the air waits in an `Inbox` (no wake-up of the loop per packet);
+`poll` does the work once per step.
 """
 
 from __future__ import annotations
@@ -12,10 +15,12 @@ from __future__ import annotations
 import logging
 
 from fsw.core.faults import FaultError, FaultTable, decode_table
-from fsw.core.keys import Keys
+from fsw.core.keys import Keys, radio_node_name
 from fsw.core.mavlink import Codec, DatagramParser, mav
-from fsw.core.radio import BROADCAST, LinkFaults, LinkStats, LinkTable, MeshNode, encode_link_stats
-from fsw.core.transport import Transport
+from fsw.core.radio import (
+    BROADCAST, LinkFaults, LinkStats, LinkTable, MeshNode, encode_link_stats, next_hop_of,
+)
+from fsw.core.transport import Inbox, Publisher, Transport
 
 log = logging.getLogger("radio")
 
@@ -29,7 +34,8 @@ class RadioPort:
         self.faults = LinkFaults()
         self.fault_table = FaultTable()
         self.mesh = MeshNode(node_id, seed, self.links, self.faults)
-        self._air: list[bytes] = []
+        self._air = Inbox()
+        self._unicast: dict[int, Publisher] = {}
         self._links_parser = DatagramParser()
         self._faults_parser = DatagramParser()
         self.bad_fault_tables = 0
@@ -37,17 +43,23 @@ class RadioPort:
         self._described: list[str] = []
 
     def open(self, transport: Transport, keys: Keys) -> None:
-        self._own_key = keys.radio(self.node_name)
-        self._pub = transport.publisher(self._own_key)
-        transport.subscribe(keys.radio("*"), self._on_air)
+        self._transport, self._keys = transport, keys
+        self._flood = transport.publisher(keys.radio(self.node_name))
+        self._air = transport.inbox(keys.radio("*"), keys.radio_to("*", self.node_name))
         transport.subscribe(keys.sim_links, self._on_links)
         transport.subscribe(keys.ctl_faults, self._on_faults)
 
-    # --- what arrives from Zenoh ----------------------------------------------------------------
-    def _on_air(self, key: str, payload: bytes) -> None:
-        if key != self._own_key:
-            self._air.append(payload)
+    def _transmit(self, packet: bytes) -> None:
+        hop = next_hop_of(packet)
+        if hop == BROADCAST:
+            self._flood.put(packet)
+            return
+        pub = self._unicast.get(hop)
+        if pub is None:
+            pub = self._unicast[hop] = self._transport.publisher(self._keys.radio_to(self.node_name, radio_node_name(hop)))
+        pub.put(packet)
 
+    # --- what arrives from Zenoh ----------------------------------------------------------------
     def _on_links(self, key: str, payload: bytes) -> None:
         msgs = [m for m in self._links_parser.parse(payload) if m.get_msgId() == mav.MAVLINK_MSG_ID_SS_RADIO_LINK]
         self.links.update(msgs, msgs[0].time_usec if msgs else self._now)
@@ -72,12 +84,11 @@ class RadioPort:
         returns the payloads (MAVLink frames) delivered to this node."""
         self._now = now
         delivered: list[bytes] = []
-        air, self._air = self._air, []
-        for packet in air:
+        for packet in self._air.drain():
             delivered += self.mesh.on_air(packet, now)
         delivered += self.mesh.arrivals(now)
         for packet in self.mesh.tick(now):
-            self._pub.put(packet)
+            self._transmit(packet)
         self._log_fault_changes(now)
         return delivered
 

@@ -3,7 +3,8 @@
 Every process talks to the launcher's Zenoh router through one `Transport`. Zenoh delivers
 samples on its own threads; the callbacks here do nothing but hand the key and the bytes to the
 asyncio loop (`call_soon_threadsafe`), because one slow callback would delay every other
-subscriber of the session. Everything declared is remembered and undeclared by `close()`, which
+subscriber of the session, or, for data the loop reads once per step anyway, append them to an
+`Inbox` without waking the loop. Everything declared is remembered and undeclared by `close()`, which
 every process calls on every exit path: a session with live callback subscribers hangs at exit.
 """
 
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+from collections import deque
 from typing import Callable
 
 import zenoh
@@ -50,6 +52,24 @@ class Publisher:
         self._publisher.put(payload)
 
 
+class Inbox:
+    """The payloads of some subscriptions in arrival order, kept until the loop drains them.
+
+    For traffic read once per step (the radio): storing a sample is all its arrival needs, and
+    waking the asyncio loop for each of hundreds per second costs more than handling them. A
+    deque's append and popleft are atomic, so the Zenoh threads and the loop need no lock."""
+
+    def __init__(self) -> None:
+        self._payloads: deque[bytes] = deque()
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        self._payloads.append(sample.payload.to_bytes())
+
+    def drain(self) -> list[bytes]:
+        payloads = self._payloads
+        return [payloads.popleft() for _ in range(len(payloads))]
+
+
 class Transport:
     """One Zenoh session of a process, bound to its asyncio loop."""
 
@@ -75,11 +95,11 @@ class Transport:
             raise TransportError("transport is not open")
         return self._session
 
-    def publisher(self, key: str, *, express: bool = True) -> Publisher:
-        """Declare a publisher; `express` skips Zenoh's batching (lockstep frames must not wait)."""
-        pub = self.session.declare_publisher(
-            key, congestion_control=zenoh.CongestionControl.BLOCK, express=express
-        )
+    def publisher(self, key: str) -> Publisher:
+        """Declare a publisher. Not express: Zenoh's batching still sends at once on an idle link,
+        and it packs bursts (the sim's sensor frames of a step, a node's radio packets) into one
+        write; express publishers cost three times the CPU at 16 Cobots (`bench/lockstep_rtf.py`)."""
+        pub = self.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
         self._declared.append(pub)
         return Publisher(pub)
 
@@ -98,6 +118,15 @@ class Transport:
                 pass  # the loop is closing; the sample is not needed any more
 
         self._declared.append(self.session.declare_subscriber(key, on_sample))
+
+    def inbox(self, *keys: str) -> Inbox:
+        """An `Inbox` of the samples other sessions put on `keys` (this session's own puts left out)."""
+        inbox = Inbox()
+        for key in keys:
+            self._declared.append(
+                self.session.declare_subscriber(key, inbox._on_sample, allowed_origin=zenoh.Locality.REMOTE)
+            )
+        return inbox
 
     def declare_presence(self, key: str) -> None:
         """Declare a liveliness token: the process is present while the session lives."""

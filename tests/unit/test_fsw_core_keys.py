@@ -2,7 +2,9 @@
 
 import pytest
 
-from fsw.core.keys import DEFAULT_SWARM, HOMEBASE_NODE, SIM_NODE, Keys, cobot_node, sysid_of_cobot_node
+from fsw.core.keys import (
+    DEFAULT_SWARM, HOMEBASE_NODE, HOMEBASE_SYSID, SIM_NODE, Keys, cobot_node, radio_node_name, sysid_of_cobot_node,
+)
 
 
 def test_default_swarm_layout():
@@ -13,6 +15,7 @@ def test_default_swarm_layout():
     assert k.hil_sensor(3) == "ss/titan/hil/3/sensor"
     assert k.hil_actuator("*") == "ss/titan/hil/*/actuator"
     assert k.radio("homebase") == "ss/titan/radio/homebase"
+    assert k.radio_to("cobot-2", "homebase") == "ss/titan/radio/cobot-2/homebase"
     assert k.status("sim") == "ss/titan/status/sim"
     assert k.clock == "ss/titan/sim/clock"
     assert k.sim_links == "ss/titan/sim/links"
@@ -47,3 +50,9 @@ def test_cobot_node_names():
     assert sysid_of_cobot_node("cobot-") is None
     assert sysid_of_cobot_node("cobot-x1") is None
     assert sysid_of_cobot_node("xcobot-1") is None
+
+
+def test_radio_node_names():
+    assert radio_node_name(HOMEBASE_SYSID) == HOMEBASE_NODE
+    assert radio_node_name(7) == "cobot-7"
+    assert sysid_of_cobot_node(radio_node_name(7)) == 7

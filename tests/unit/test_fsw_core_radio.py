@@ -14,7 +14,7 @@ from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.radio import (
     BEACON, BROADCAST, DATA, HEADER, MAGIC, NOMINAL_BANDWIDTH, LinkFaults, LinkStateDb, LinkTable, MeshNode,
     NeighbourTable, Packet, RadioError, RadioRx, RadioTx, Router, SeenSet, channel_rate, decode_beacon, decode_packet,
-    encode_beacon, encode_link_stats, encode_packet, flip_bits,
+    encode_beacon, encode_link_stats, encode_packet, flip_bits, next_hop_of,
 )
 
 HB = 200  # the homebase's radio node
@@ -55,6 +55,7 @@ def test_header_round_trip():
     raw = encode_packet(p)
     assert len(raw) == HEADER.size + 6 == 17
     assert decode_packet(raw) == p
+    assert next_hop_of(raw) == 5
 
 
 def test_header_layout():
