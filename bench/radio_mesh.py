@@ -1,16 +1,17 @@
 """Cost, latency and throughput of the radio mesh layer (`python -m bench.radio_mesh`).
 
 Everything runs on `fsw.core.radio` alone, in simulation time, with a small simulated air like the
-unit tests' (every node hears every transmission in the same step, as on Zenoh; the link table
-decides who is in range), so it needs no process or network and repeats exactly (seeded), apart
+unit tests' (every node hears every transmission in the same step; the link table decides who
+is in range), so it needs no process or network and repeats exactly (seeded), apart
 from the CPU timings. Nodes in a line: homebase 200, then Cobots 1, 2, 3, 4, neighbours only in
 range, each link at SIM_RADIO_BW (700 kbit/s).
 
 1. CPU per frame, in microseconds of this machine, median of repeats of many frames, with no fault
    and with three faults on every link (1 % loss, 50 +- 20 ms latency, bit error rate 1e-6):
    sender (send + tick), receiver (on_air + arrivals), relay (on_air + arrivals + tick), and the
-   two cheaper things every node also does for frames not meant for it: a unicast overheard from
-   a neighbour, and a transmission from a node out of range. In brackets: the share of one core
+   two cheaper things a node does for frames not meant for it: a unicast overheard from a
+   neighbour (on the swarm's air only the next hop takes a unicast in, so this is what a medium
+   that delivers everything would add), and a transmission from a node out of range. In brackets: the share of one core
    that role costs when its frames come at the full link rate.
 2. Added latency, simulation time from `send` at the homebase to delivery at the far end, light
    load (one frame every 25 ms), over 1, 2 and 4 hops, nodes stepped at 250 Hz (SIM_RATE, as the

@@ -3,7 +3,7 @@
 Step k: sense every vehicle at t_k and publish its HIL datagram; wait until every barrier member
 has answered t_k (or the barrier's deadline passes, dropping the silent ones with their motors
 cut); apply the motor commands; every SIM_RADIO_PERIOD publish the propagation table of t_k on
-`sim/links`; advance pybullet by dt. `speed` paces simulation time against wall time (0 = as
+`sim/links` (each radio node's share on `sim/links/<node>`); advance pybullet by dt. `speed` paces simulation time against wall time (0 = as
 fast as possible). Presence tokens `alive/cobot-<sysid>` spawn vehicles.
 """
 
@@ -14,7 +14,7 @@ import logging
 import time
 
 from fsw.core.geo import GeoOrigin
-from fsw.core.keys import SIM_NODE, SIM_SYSID, Keys, sysid_of_cobot_node
+from fsw.core.keys import HOMEBASE_SYSID, SIM_NODE, SIM_SYSID, Keys, radio_node_name, sysid_of_cobot_node
 from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.node_status import encode_status
 from fsw.core.params import ParamStore
@@ -23,7 +23,7 @@ from hil.barrier import LockstepBarrier
 from hil.contract import decode_actuators, encode_step
 from sim_bridge.airframe import Airframe
 from sim_bridge.radio_links import RadioLinks
-from sim_bridge.radio_model import RadioModel, encode_links
+from sim_bridge.radio_model import RadioModel, encode_link_frames, node_shares
 from sim_bridge.scene import build_scene
 from sim_bridge.vehicle import SimVehicle
 
@@ -64,6 +64,7 @@ class SimBridge:
         self.barrier = LockstepBarrier(params["SIM_LOCK_TMO"])
         self.vehicles: dict[int, SimVehicle] = {}
         self.sensor_pubs: dict[int, Publisher] = {}
+        self._share_pubs: dict[int, Publisher] = {}  # sim/links/<node> by radio node
         self.present: set[int] = set()
         self.codec = Codec(SIM_SYSID, 0)
         self.parser = DatagramParser()
@@ -146,7 +147,7 @@ class SimBridge:
                     vehicle.apply_controls(self.dt)
                 if self.time_usec >= next_links:
                     next_links += self.links_period_usec
-                    links.put(self._links_datagram())
+                    self._publish_links(links)
                 self.world.step()
                 step += 1
                 self.time_usec = step * self.dt_usec
@@ -191,10 +192,17 @@ class SimBridge:
         if self._done is not None and not self._done.done():
             self._done.set_result(None)
 
-    def _links_datagram(self) -> bytes:
-        """The propagation table at the current step, from every spawned Cobot and the Home-base."""
+    def _publish_links(self, whole: Publisher) -> None:
+        """The propagation table at the current step, from every spawned Cobot and the Home-base:
+        whole on `sim/links`, and each radio node's share on `sim/links/<node>`."""
         bodies = {sysid: vehicle.state[0] for sysid, vehicle in self.vehicles.items()}
-        return encode_links(self.codec, self.time_usec, self.radio.table(bodies))
+        frames = encode_link_frames(self.codec, self.time_usec, self.radio.table(bodies))
+        whole.put(b"".join(frame for _, frame in frames))
+        for node, share in node_shares(frames, [*bodies, HOMEBASE_SYSID]).items():
+            pub = self._share_pubs.get(node)
+            if pub is None:
+                pub = self._share_pubs[node] = self.transport.publisher(self.keys.sim_links_of(radio_node_name(node)))
+            pub.put(share)
 
     def _status_frame(self) -> bytes:
         return encode_status(self.codec, self.time_usec, mav.SS_NODE_KIND_SIM, members=len(self.barrier.members),

@@ -93,9 +93,24 @@ class RadioModel:
         return table
 
 
+def encode_link_frames(codec: Codec, time_usec: int, links: Iterable[Link]) -> list[tuple[Link, bytes]]:
+    """Each link with its SS_RADIO_LINK frame at `time_usec`, encoded once for every datagram it is in."""
+    return [(link, codec.encode(codec.mav.ss_radio_link_encode(
+        time_usec, link.a, link.b, int(link.los), link.environment, link.distance, link.range, link.loss,
+        link.bandwidth))) for link in links]
+
+
 def encode_links(codec: Codec, time_usec: int, links: Iterable[Link]) -> bytes:
     """One datagram of SS_RADIO_LINK frames: the table of sim/links at `time_usec`."""
-    return codec.encode_all(
-        codec.mav.ss_radio_link_encode(time_usec, link.a, link.b, int(link.los), link.environment, link.distance,
-                                       link.range, link.loss, link.bandwidth)
-        for link in links)
+    return b"".join(frame for _, frame in encode_link_frames(codec, time_usec, links))
+
+
+def node_shares(frames: Iterable[tuple[Link, bytes]], nodes: Iterable[int]) -> dict[int, bytes]:
+    """The datagram of `sim/links/<node>` for each node: the frames of the links that name it, all its
+    radio needs (b"" for none: that node hears nobody). Every radio parsing the whole table would
+    cost the swarm N^3 parses per table; its own share costs N^2."""
+    shares: dict[int, list[bytes]] = {node: [] for node in nodes}
+    for link, frame in frames:
+        for node in (link.a, link.b):
+            shares.setdefault(node, []).append(frame)
+    return {node: b"".join(share) for node, share in shares.items()}

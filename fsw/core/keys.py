@@ -43,6 +43,10 @@ class Keys:
         """The radio propagation table the simulator publishes (SS_RADIO_LINK frames)."""
         return f"{self.root}/sim/links"
 
+    def sim_links_of(self, node: str) -> str:
+        """One node's share of the propagation table: the entries that name it."""
+        return f"{self.root}/sim/links/{node}"
+
     @property
     def ctl_faults(self) -> str:
         return f"{self.root}/ctl/faults"

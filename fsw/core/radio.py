@@ -566,6 +566,9 @@ class NeighbourTable:
     def ratios(self) -> dict[int, float]:
         return {peer: h.ratio() for peer, h in self._heard.items()}
 
+    def peers(self) -> Iterable[int]:
+        return self._heard.keys()
+
 
 class _LinkState:
     __slots__ = ("seq", "ratios", "time")
@@ -652,6 +655,7 @@ BEACON_PERIOD_US = 1_000_000
 MAX_HOPS = 16
 # A neighbour or link state not refreshed for this many beacon periods is gone (checked at each beacon).
 EXPIRY_BEACONS = 4
+RELAY_RATIO = 0.9  # a neighbour that a flood's transmitter hears below this may have missed it
 
 
 @dataclass
@@ -662,14 +666,16 @@ class MeshCounters:
     hop_limit: int = 0  # unicast packets for another node with no hop left
     flooded: int = 0  # unicast packets flooded for want of a route
     bad_beacons: int = 0
+    pruned: int = 0  # floods not relayed: every neighbour had heard their transmitter well
 
 
 class MeshNode:
     """One node's radio mesh: originates, receives, relays and routes, on simulation time.
 
     DATA rules: unicast (next_hop a node) is relayed by that node toward dst with ttl - 1; flood
-    (next_hop BROADCAST: dst BROADCAST, or no route known yet) is relayed once by every node while
-    ttl > 0 and delivered where dst matches. Floods are suppressed by (kind, origin, seq); unicast
+    (next_hop BROADCAST: dst BROADCAST, or no route known yet) is relayed at most once by a node,
+    while ttl > 0 and only where it can reach more (`_relay_reaches_more`), and delivered where dst
+    matches. Floods are suppressed by (kind, origin, seq); unicast
     is not, so a DUPLICATION fault on a route reaches the application as it would by radio.
     BEACONs go out every `beacon_period_usec` and are flooded to build every node's link state."""
 
@@ -765,7 +771,7 @@ class MeshNode:
     def _on_flood(self, p: Packet, now: int) -> bytes | None:
         if not self._first(p, now):
             return None
-        if p.dst != self.node and p.ttl:
+        if p.dst != self.node and p.ttl and self._relay_reaches_more(p.tx):
             self._relay(p, BROADCAST, now)
         return p.payload if p.dst in (BROADCAST, self.node) else None
 
@@ -780,8 +786,22 @@ class MeshNode:
             self.counters.bad_beacons += 1
             return
         self.lsdb.update(p.src, p.seq, ratios, now)
-        if p.ttl:
+        if p.ttl and self._relay_reaches_more(p.tx):
             self._relay(p, BROADCAST, now, control=True)
+
+    def _relay_reaches_more(self, tx: int) -> bool:
+        """Self-pruning flooding: relay a flood heard from `tx` only if a neighbour of ours is not
+        in `tx`'s last beacon, or `tx` hears it below RELAY_RATIO (links are alike both ways, so
+        that neighbour may have missed `tx` too). Where every node hears every other, a flood costs
+        N transmissions instead of N^2; along a chain, or around a lossy link, relays still relay.
+        A node that has heard no neighbour but `tx` cannot tell who would miss it (it has just
+        started, or it ends a chain), and relays."""
+        others = [peer for peer in self.neighbours.peers() if peer != tx]
+        reported = self.lsdb.reported(tx)
+        if not others or any(reported.get(peer, 0.0) < RELAY_RATIO for peer in others):
+            return True
+        self.counters.pruned += 1
+        return False
 
     def _first(self, p: Packet, now: int) -> bool:
         if self.seen.first((p.kind, p.src, p.seq), now):

@@ -4,7 +4,7 @@ A node transmits floods and beacons on `radio/<node>`, which every other node he
 on `radio/<node>/<next hop>`, which only that next hop hears: a radio drops unicast for another
 node anyway, and leaving it out keeps the air's cost linear in the swarm's traffic instead of
 multiplying it by the number of nodes. Whether a transmission is actually received is the mesh
-layer's decision, from the simulator's propagation table (`sim/links`) and the injected faults
+layer's decision, from the simulator's propagation table (its share, `sim/links/<node>`) and the injected faults
 (`ctl/faults`), both kept here as their latest value. Time is the node's simulation time, passed
 to `poll`. What arrives on the air waits in an `Inbox` (no wake-up of the loop per packet);
 `poll` does the work once per step.
@@ -46,7 +46,7 @@ class RadioPort:
         self._transport, self._keys = transport, keys
         self._flood = transport.publisher(keys.radio(self.node_name))
         self._air = transport.inbox(keys.radio("*"), keys.radio_to("*", self.node_name))
-        transport.subscribe(keys.sim_links, self._on_links)
+        transport.subscribe(keys.sim_links_of(self.node_name), self._on_links)
         transport.subscribe(keys.ctl_faults, self._on_faults)
 
     def _transmit(self, packet: bytes) -> None:

@@ -19,6 +19,7 @@ def test_default_swarm_layout():
     assert k.status("sim") == "ss/titan/status/sim"
     assert k.clock == "ss/titan/sim/clock"
     assert k.sim_links == "ss/titan/sim/links"
+    assert k.sim_links_of("cobot-3") == "ss/titan/sim/links/cobot-3"
 
 
 def test_other_swarm():

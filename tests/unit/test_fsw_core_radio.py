@@ -538,12 +538,15 @@ class Air:
         self.nodes = {n: MeshNode(n, n, self.links, self.faults, **kwargs) for n in nodes}
         self.air = {n: deque() for n in nodes}
         self.inbox = {n: [] for n in nodes}  # (time, payload) delivered
+        self.transmissions = []  # (time, Packet) of everything put on the air
 
     def step(self):
         if self.now % LINK_PERIOD_US == 0:
             self.links.update(self.entries, self.now)
         for n, node in self.nodes.items():
-            self.air[n].extend(node.tick(self.now))
+            sent = node.tick(self.now)
+            self.air[n].extend(sent)
+            self.transmissions += [(self.now, decode_packet(packet)) for packet in sent]
         for n, node in self.nodes.items():
             got = node.arrivals(self.now)
             for tx, packets in self.air.items():
@@ -587,6 +590,55 @@ def test_broadcast_reaches_every_node_once():
     air.run(0.5)
     assert all(air.payloads(n) == [b"to all"] for n in (1, 2, 3, 4))
     assert air.payloads(HB) == []
+
+
+def full_mesh(nodes, loss=None):
+    """Every pair in range; `loss` maps some pairs to their link loss."""
+    loss = loss or {}
+    return [entry(a, b, loss.get((a, b), 0.0)) for i, a in enumerate(nodes) for b in nodes[i + 1:]]
+
+
+def test_where_all_hear_all_a_flood_is_sent_once():
+    nodes = [1, 2, 3, 4, 5, HB]
+    air = Air(nodes, full_mesh(nodes))
+    air.run(3.0)  # neighbours and link states known
+    air.nodes[HB].send(b"to all", BROADCAST, air.now)
+    air.run(0.2)
+    assert all(air.payloads(n) == [b"to all"] for n in nodes if n != HB)
+    assert [p.tx for _, p in air.transmissions if p.payload == b"to all"] == [HB]  # nobody relayed it
+
+
+def test_along_a_chain_every_relay_relays():
+    air = Air([HB, 1, 2, 3, 4], CHAIN)
+    air.run(3.0)
+    air.nodes[HB].send(b"to all", BROADCAST, air.now)
+    air.run(0.2)
+    assert air.payloads(4) == [b"to all"]
+    assert [p.tx for _, p in air.transmissions if p.payload == b"to all"] == [HB, 1, 2, 3, 4]  # 4 ends the chain
+
+
+def test_beacon_floods_cost_about_one_transmission_per_node():
+    nodes = [1, 2, 3, 4, 5, 6, 7, HB]
+    air = Air(nodes, full_mesh(nodes))
+    air.run(3.0)
+    start = air.now
+    air.run(4.0)
+    beacons = sum(1 for t, p in air.transmissions if t >= start and p.kind == BEACON)
+    assert 4 * len(nodes) <= beacons < 4 * len(nodes) * 1.5  # flooding all by all: 4 * len(nodes) ** 2
+    for n in nodes:  # every node still knows every other's links: routes are direct
+        assert all(air.nodes[n].router.next_hop(m) == m for m in nodes if m != n)
+
+
+def test_a_neighbour_heard_poorly_by_the_sender_gets_the_flood_relayed():
+    nodes = [1, 2, HB]
+    air = Air(nodes, full_mesh(nodes, loss={(2, HB): 0.5}))
+    air.run(6.0)  # HB's beacons now report node 2 near 0.5
+    assert air.nodes[HB].neighbours.ratios()[2] < 0.9
+    for i in range(100):
+        air.nodes[HB].send(bytes([i]), BROADCAST, air.now)
+        air.run(0.02)
+    assert len(air.payloads(2)) >= 97  # half direct, the rest relayed by node 1 (1 % of that lost)
+    assert len(set(air.payloads(2))) == len(air.payloads(2))  # each once
 
 
 def test_route_changes_when_a_relay_moves_away():

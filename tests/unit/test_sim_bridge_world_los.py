@@ -8,7 +8,7 @@ from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.params import ParamStore
 from sim_bridge.params import ALL
 from sim_bridge.radio_links import RadioLinks
-from sim_bridge.radio_model import RadioModel, encode_links
+from sim_bridge.radio_model import RadioModel, encode_link_frames, encode_links, node_shares
 from sim_bridge.scene import build_scene
 from sim_bridge.world import RAY_BATCH
 
@@ -126,3 +126,18 @@ def test_table_round_trip_through_datagram_parser(links, scene):
             link.a, link.b, link.los, link.environment, link.bandwidth)
         assert (msg.distance, msg.range, msg.loss) == pytest.approx((link.distance, link.range, link.loss), rel=1e-6)
     assert encode_links(codec, 0, []) == b""
+
+
+def test_each_node_gets_the_frames_that_name_it(links, scene):
+    table = links.table(chain_bodies(scene.cave))
+    frames = encode_link_frames(Codec(251, 0), 0, table)
+    lonely = 99  # a node with no link still gets a (fresh, empty) table
+    shares = node_shares(frames, [1, 2, 3, 4, HOMEBASE_SYSID, lonely])
+    assert shares[lonely] == b""
+    parser = DatagramParser()
+    for node, share in shares.items():
+        msgs = parser.parse(share)
+        assert sorted((m.node_a, m.node_b) for m in msgs) == sorted(
+            (l.a, l.b) for l in table if node in (l.a, l.b))
+    assert parser.dropped == 0
+    assert b"".join(frame for _, frame in frames) == encode_links(Codec(251, 0), 0, table)
