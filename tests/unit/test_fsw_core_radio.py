@@ -526,8 +526,9 @@ LINK_PERIOD_US = 250_000  # how often the simulator republishes the link table
 
 
 class Air:
-    """A small shared medium stepping simulation time: what a node transmits in a step is queued
-    on its own key and heard by every other node in the same step, as on Zenoh."""
+    """A small shared medium stepping simulation time: what a node transmits in a step is heard by
+    every other node in the same step (on the swarm's Zenoh air only the next hop takes a unicast
+    in; the mesh ignores it elsewhere either way)."""
 
     def __init__(self, nodes, entries, step_usec=4000, **kwargs):
         self.links = LinkTable()
