@@ -19,18 +19,38 @@ SYSID = LOW_BATTERY_SYSID
 HOME_LAT, HOME_LON = int(-14.5 * 1e7), int(-40.0 * 1e7)
 
 
+MISSION_REQUESTS = ["MISSION_REQUEST_INT", "MISSION_REQUEST"]
+
+
 def upload_one_bad_item(gcs: Gcs, **changes) -> int:
-    """MISSION_COUNT 2, then the requested item 0 with `changes`: the MISSION_ACK type."""
+    """MISSION_COUNT 2, then the requested item 0 with `changes`: the MISSION_ACK type. As a ground
+    station does over a radio that loses a frame now and then: the count is resent until item 0 is
+    requested, the item again when the Cobot asks again, and the upload starts over if no answer
+    comes (its ACK lost)."""
     item = dict(seq=0, frame=mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, command=mav.MAV_CMD_NAV_WAYPOINT, current=1,
                 autocontinue=1, param1=0.0, param2=1.0, param3=0.0, param4=math.nan, x=HOME_LAT, y=HOME_LON, z=3.0)
     item.update(changes)
-    gcs.send(lambda m: m.mission_count_send(SYSID, 1, 2, mav.MAV_MISSION_TYPE_MISSION))
-    gcs.wait(["MISSION_REQUEST_INT", "MISSION_REQUEST"], 5, lambda m: m.get_srcSystem() == SYSID and m.seq == 0)
-    gcs.send(lambda m: m.mission_item_int_send(SYSID, 1, item["seq"], item["frame"], item["command"], item["current"],
-                                               item["autocontinue"], item["param1"], item["param2"], item["param3"],
-                                               item["param4"], item["x"], item["y"], item["z"],
-                                               mav.MAV_MISSION_TYPE_MISSION))
-    return gcs.wait("MISSION_ACK", 5, lambda m: m.get_srcSystem() == SYSID).type
+
+    def send_item(m):
+        m.mission_item_int_send(SYSID, 1, item["seq"], item["frame"], item["command"], item["current"],
+                                item["autocontinue"], item["param1"], item["param2"], item["param3"], item["param4"],
+                                item["x"], item["y"], item["z"], mav.MAV_MISSION_TYPE_MISSION)
+
+    def from_cobot(m):
+        return m.get_srcSystem() == SYSID
+
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline:
+        gcs.request(lambda m: m.mission_count_send(SYSID, 1, 2, mav.MAV_MISSION_TYPE_MISSION), MISSION_REQUESTS,
+                    lambda m: from_cobot(m) and m.seq == 0)
+        gcs.send(send_item)
+        try:
+            while (msg := gcs.wait(["MISSION_ACK", *MISSION_REQUESTS], 2, from_cobot)).get_type() != "MISSION_ACK":
+                gcs.send(send_item)  # the item was lost: the Cobot asks for it again
+        except AssertionError:
+            continue  # no answer: the ACK was lost, start over
+        return msg.type
+    raise AssertionError("no MISSION_ACK for the bad item within 20 s")
 
 
 @pytest.fixture(scope="module")
@@ -51,22 +71,23 @@ def test_malformed_mission_item_is_refused_with_its_code(gcs, changes, expected)
 
 
 def test_out_of_range_item_sequence_is_not_stored(gcs):
-    gcs.send(lambda m: m.mission_count_send(SYSID, 1, 1, mav.MAV_MISSION_TYPE_MISSION))
-    gcs.wait(["MISSION_REQUEST_INT", "MISSION_REQUEST"], 5, lambda m: m.get_srcSystem() == SYSID)
+    gcs.request(lambda m: m.mission_count_send(SYSID, 1, 1, mav.MAV_MISSION_TYPE_MISSION), MISSION_REQUESTS,
+                lambda m: m.get_srcSystem() == SYSID)
     gcs.send(lambda m: m.mission_item_int_send(SYSID, 1, 7, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
                                                mav.MAV_CMD_NAV_WAYPOINT, 0, 1, 0, 1, 0, math.nan, HOME_LAT, HOME_LON,
                                                3.0, mav.MAV_MISSION_TYPE_MISSION))
     # PX4 ignores an item out of sequence and asks for the one it wants again
-    again = gcs.wait(["MISSION_REQUEST_INT", "MISSION_REQUEST"], 5, lambda m: m.get_srcSystem() == SYSID)
+    again = gcs.wait(MISSION_REQUESTS, 5, lambda m: m.get_srcSystem() == SYSID)
     assert again.seq == 0
     gcs.send(lambda m: m.mission_request_list_send(SYSID, 1, mav.MAV_MISSION_TYPE_MISSION))
 
 
 def test_parameter_of_the_wrong_type_is_refused_unchanged(gcs):
-    gcs.send(lambda m: m.param_set_send(SYSID, 1, b"BAT1_N_CELLS", 7.0, mav.MAV_PARAM_TYPE_REAL32))
-    text = gcs.wait("STATUSTEXT", 5, lambda m: "BAT1_N_CELLS" in m.text)
+    text = gcs.request(lambda m: m.param_set_send(SYSID, 1, b"BAT1_N_CELLS", 7.0, mav.MAV_PARAM_TYPE_REAL32),
+                       "STATUSTEXT", lambda m: "BAT1_N_CELLS" in m.text)
     assert "wrong type" in text.text
-    value = gcs.wait("PARAM_VALUE", 5, lambda m: m.param_id == "BAT1_N_CELLS")
+    value = gcs.request(lambda m: m.param_request_read_send(SYSID, 1, b"BAT1_N_CELLS", -1), "PARAM_VALUE",
+                        lambda m: m.param_id == "BAT1_N_CELLS")
     assert value.param_type == mav.MAV_PARAM_TYPE_INT32
 
 

@@ -45,14 +45,19 @@ async def insist(call, attempts: int = 6):
                 raise
 
 
-async def link_to_homebase(node: str):
-    """The node's SS_LINK_STATS row for its link to the homebase."""
-    status = await node_status(node, with_links=True)
-    return next(row for row in status.links if row.peer == HOMEBASE_SYSID)
+async def link_to_homebase(node: str, sysid: int) -> tuple[int, int]:
+    """(lost, delivered) on the link between the node and the homebase, as both ends count what
+    they heard from the other (SS_LINK_STATS): the Cobot's telemetry toward the homebase makes the
+    sample large, whatever little the homebase has to send."""
+    cobot = await node_status(node, with_links=True)
+    homebase = await node_status("homebase", with_links=True)
+    rows = [next(row for row in cobot.links if row.peer == HOMEBASE_SYSID),
+            next(row for row in homebase.links if row.peer == sysid)]
+    return sum(row.lost for row in rows), sum(row.delivered for row in rows)
 
 
 async def test_mavsdk_flies_through_30_percent_loss_and_the_stats_show_it(swarm):
-    before = await link_to_homebase(NODE)
+    before = await link_to_homebase(NODE, SYSID)
     fault("loss", "30", "--link", f"homebase-{NODE}")
     try:
         assert "30% loss" in fault("list")
@@ -64,10 +69,10 @@ async def test_mavsdk_flies_through_30_percent_loss_and_the_stats_show_it(swarm)
             await first(telemetry.subscribe_position(), lambda p: p.relative_altitude_m > 2.0, 90)
             await insist(action.land)
             await first(telemetry.subscribe_armed(), lambda armed: not armed, 120)
-        after = await link_to_homebase(NODE)
+        after = await link_to_homebase(NODE, SYSID)
     finally:
         fault("clear", "all")
-    lost, delivered = after.lost - before.lost, after.delivered - before.delivered
+    lost, delivered = after[0] - before[0], after[1] - before[1]
     share = lost / (lost + delivered)
     assert 0.2 < share < 0.45, (lost, delivered)  # 30 % injected on top of the link's own loss
 

@@ -87,11 +87,16 @@ def sim_seconds(gcs: Gcs) -> float:
     return gcs.wait("ATTITUDE", 5, lambda m: m.get_srcSystem() == SYSID).time_boot_ms / 1000
 
 
+def set_dll_act(gcs: Gcs, action: int) -> None:
+    """PARAM_SET NAV_DLL_ACT, resent until its PARAM_VALUE shows the value (the radio may lose either)."""
+    gcs.request(lambda m: m.param_set_send(SYSID, 1, b"NAV_DLL_ACT", int_wire(action), mav.MAV_PARAM_TYPE_INT32),
+                "PARAM_VALUE", lambda m: m.param_id == "NAV_DLL_ACT" and m.param_value == int_wire(action))
+
+
 def test_data_link_loss_lands_after_com_dl_loss_t(swarm):
     gcs = Gcs(SYSID)
     try:
-        gcs.send(lambda m: m.param_set_send(SYSID, 1, b"NAV_DLL_ACT", int_wire(3), mav.MAV_PARAM_TYPE_INT32))
-        gcs.wait("PARAM_VALUE", 5, lambda m: m.param_id == "NAV_DLL_ACT")
+        set_dll_act(gcs, 3)
         loss_t = 10.0  # COM_DL_LOSS_T default
         gcs.take_off()
         gcs.stop_heartbeat()
@@ -102,7 +107,7 @@ def test_data_link_loss_lands_after_com_dl_loss_t(swarm):
         assert loss_t - 3.5 <= switched - stopped <= loss_t + 1.5, switched - stopped
         gcs.wait("HEARTBEAT", 120, disarmed(SYSID))
     finally:
-        gcs.send(lambda m: m.param_set_send(SYSID, 1, b"NAV_DLL_ACT", int_wire(0), mav.MAV_PARAM_TYPE_INT32))
+        set_dll_act(gcs, 0)
         gcs.close()
 
 
