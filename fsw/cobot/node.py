@@ -32,8 +32,8 @@ log = logging.getLogger("cobot")
 STATUS_PERIOD_US = 1_000_000
 TRUTH_LOG_PERIOD_US = 100_000
 RADIO_STATUS_PERIOD_S = 1.0
-# Frames of 5 steps go out as one radio packet: every node hears every transmission, so packets
-# per second, not bytes, are what a swarm's air costs.
+# Frames of 5 steps go out as one radio packet: each packet costs a Zenoh hop and the radio layer
+# of every node that takes it in, so packets per second, not bytes, are what a swarm's air costs.
 RADIO_BATCH_US = 20_000
 COMMANDS = (mav.MAVLINK_MSG_ID_COMMAND_LONG, mav.MAVLINK_MSG_ID_COMMAND_INT)
 
