@@ -32,9 +32,25 @@ def connect(port: int, sysid: int):
     raise AssertionError(f"no heartbeat from system {sysid} on {port}")
 
 
-def read_param(conn, sysid: int, name: str, timeout: float = 5.0):
-    conn.mav.param_request_read_send(sysid, 1, name.encode(), -1)
-    return wait_param(conn, name, timeout)
+def param_exchange(conn, send, name: str, timeout: float = 10.0, resend_s: float = 1.0):
+    """`send()` (a PARAM_SET or PARAM_REQUEST_READ) until a PARAM_VALUE for `name` comes back: the
+    radio may lose the request or its answer, so a ground script resends, as QGroundControl does."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        send()
+        try:
+            return wait_param(conn, name, min(resend_s, deadline - time.monotonic()))
+        except AssertionError:
+            pass
+    raise AssertionError(f"no PARAM_VALUE for {name} within {timeout} s")
+
+
+def set_param(conn, sysid: int, name: str, value: float, param_type: int):
+    return param_exchange(conn, lambda: conn.mav.param_set_send(sysid, 1, name.encode(), value, param_type), name)
+
+
+def read_param(conn, sysid: int, name: str):
+    return param_exchange(conn, lambda: conn.mav.param_request_read_send(sysid, 1, name.encode(), -1), name)
 
 
 def wait_param(conn, name: str, timeout: float = 5.0):
@@ -49,20 +65,18 @@ def wait_param(conn, name: str, timeout: float = 5.0):
 def test_param_set_and_read_back(swarm):
     conn = connect(14541, 2)
     try:
-        conn.mav.param_set_send(2, 1, b"MPC_XY_CRUISE", 1.25, mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
-        assert wait_param(conn, "MPC_XY_CRUISE").param_value == pytest.approx(1.25)
+        real32, int32 = mavutil.mavlink.MAV_PARAM_TYPE_REAL32, mavutil.mavlink.MAV_PARAM_TYPE_INT32
+        assert set_param(conn, 2, "MPC_XY_CRUISE", 1.25, real32).param_value == pytest.approx(1.25)
         assert read_param(conn, 2, "MPC_XY_CRUISE").param_value == pytest.approx(1.25)
         # integers travel bytewise, as PX4 encodes them
-        conn.mav.param_set_send(2, 1, b"BAT1_N_CELLS", int_wire(4), mavutil.mavlink.MAV_PARAM_TYPE_INT32)
-        echoed = wait_param(conn, "BAT1_N_CELLS")
-        assert echoed.param_type == mavutil.mavlink.MAV_PARAM_TYPE_INT32
+        echoed = set_param(conn, 2, "BAT1_N_CELLS", int_wire(4), int32)
+        assert echoed.param_type == int32
         assert wire_to_int(echoed.param_value) == 4
         # out of range: refused, the unchanged value comes back
-        conn.mav.param_set_send(2, 1, b"MIS_TAKEOFF_ALT", 500.0, mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
-        assert wait_param(conn, "MIS_TAKEOFF_ALT").param_value == pytest.approx(2.5)
+        assert set_param(conn, 2, "MIS_TAKEOFF_ALT", 500.0, real32).param_value == pytest.approx(2.5)
     finally:
-        conn.mav.param_set_send(2, 1, b"MPC_XY_CRUISE", 1.7, mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
-        conn.mav.param_set_send(2, 1, b"BAT1_N_CELLS", int_wire(3), mavutil.mavlink.MAV_PARAM_TYPE_INT32)
+        set_param(conn, 2, "MPC_XY_CRUISE", 1.7, mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
+        set_param(conn, 2, "BAT1_N_CELLS", int_wire(3), mavutil.mavlink.MAV_PARAM_TYPE_INT32)
         conn.close()
 
 
@@ -70,10 +84,13 @@ def test_arming_with_low_battery_is_denied_with_reason(swarm):
     sysid = LOW_BATTERY_SYSID
     conn = connect(14539 + sysid, sysid)
     try:
-        conn.mav.command_long_send(sysid, 1, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
         ack = text = None
         deadline = time.monotonic() + 10
+        resend = 0.0
         while time.monotonic() < deadline and (ack is None or text is None):
+            if time.monotonic() >= resend:  # until both answers are in: the radio may lose either
+                conn.mav.command_long_send(sysid, 1, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+                resend = time.monotonic() + 2.0
             msg = conn.recv_match(type=["COMMAND_ACK", "STATUSTEXT"], blocking=True, timeout=0.5)
             if msg is None:
                 continue
