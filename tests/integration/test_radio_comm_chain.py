@@ -32,6 +32,7 @@ DEEPEST = CHAIN[-1]
 SPACING_M, APPROACH_M, ALTITUDE_M = 55.0, 15.0, 1.75
 LAUNCH_GAP_M = 15.0  # the next Cobot sets off once the one before has flown this far: single file
 REQUEST_PERIOD_US = 25_000  # PARAM_REQUEST_LIST this often: about 190 kB/s asked of a 87.5 kB/s link
+STATIONS_SIM_S = 900  # simulation seconds for all four to reach their stations, single file (at --speed 3 the old 240 wall s)
 SIM = ParamStore(SIM_PARAMS)
 
 
@@ -114,10 +115,12 @@ async def test_a_cobot_150_m_into_the_tube_stays_connected_through_three_relays(
             send_to_station(g, cave, station)
             if station > 1:
                 await asyncio.to_thread(fly_away, g, LAUNCH_GAP_M)
-        deadline = time.monotonic() + 240
+        # a deadline in simulation time, so a slow machine is no failure; the wall bound only catches a stalled sim
+        sim_deadline, wall_deadline = clock.usec + STATIONS_SIM_S * 1_000_000, time.monotonic() + 900
         for station, sysid in enumerate(CHAIN, start=1):
             while not await asyncio.to_thread(holds, gcs[sysid], cave, station):
-                assert time.monotonic() < deadline, f"cobot {sysid} never held station {station}"
+                assert clock.usec < sim_deadline and time.monotonic() < wall_deadline, (
+                    f"cobot {sysid} never held station {station}")
             gcs[sysid].wait("HEARTBEAT", 10, mode_is(sysid, NavState.AUTO_LOITER))
         deep = gcs[DEEPEST]
 
