@@ -666,7 +666,6 @@ class MeshCounters:
     hop_limit: int = 0  # unicast packets for another node with no hop left
     flooded: int = 0  # unicast packets flooded for want of a route
     bad_beacons: int = 0
-    pruned: int = 0  # floods not relayed: every neighbour had heard their transmitter well
 
 
 class MeshNode:
@@ -798,10 +797,7 @@ class MeshNode:
         started, or it ends a chain), and relays."""
         others = [peer for peer in self.neighbours.peers() if peer != tx]
         reported = self.lsdb.reported(tx)
-        if not others or any(reported.get(peer, 0.0) < RELAY_RATIO for peer in others):
-            return True
-        self.counters.pruned += 1
-        return False
+        return not others or any(reported.get(peer, 0.0) < RELAY_RATIO for peer in others)
 
     def _first(self, p: Packet, now: int) -> bool:
         if self.seen.first((p.kind, p.src, p.seq), now):
