@@ -39,10 +39,10 @@ def _children(pid: int) -> list[int]:
     return [int(x) for x in out.split()]
 
 
-async def measure(cobots: int, window_s: float, join_timeout_s: float) -> dict:
+async def measure(cobots: int, window_s: float, join_timeout_s: float, hosting: list[str]) -> dict:
     run_dir = tempfile.mkdtemp(prefix=f"bench-{cobots}-")
     proc = subprocess.Popen([sys.executable, "-m", "fsw.cli", "launch", "--cobots", str(cobots), "--speed", "0",
-                             "--run-dir", run_dir, "--no-table"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             "--run-dir", run_dir, "--no-table", *hosting], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     loop = asyncio.get_running_loop()
     parser = DatagramParser()
     state = {"sim_us": 0, "members": 0}
@@ -85,10 +85,15 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="1,6,16,48", help="swarm sizes (default %(default)s)")
     parser.add_argument("--window", type=float, default=10.0, help="wall seconds measured per size")
+    hosting = parser.add_mutually_exclusive_group()
+    hosting.add_argument("--hosts", type=int, default=None, help="host processes (default: the launcher's)")
+    hosting.add_argument("--process-per-cobot", action="store_true", help="one process per Cobot")
     args = parser.parse_args()
+    flags = ["--process-per-cobot"] if args.process_per_cobot else []
+    flags += ["--hosts", str(args.hosts)] if args.hosts else []
     print(f"{'cobots':>6} {'joined':>6} {'RTF':>6} {'CPU s / sim s':>14} {'CPU us / cobot-step':>20}")
     for n in (int(s) for s in args.sizes.split(",")):
-        r = asyncio.run(measure(n, args.window, join_timeout_s=30 + 2.0 * n))
+        r = asyncio.run(measure(n, args.window, 30 + 2.0 * n, flags if not args.hosts else ['--hosts', str(min(args.hosts, n))]))
         print(f"{r['cobots']:>6} {r['joined']:>6} {r['rtf']:>6.2f} {r['cpu_per_sim_s']:>14.2f} {r['us_per_cobot_step']:>20.0f}", flush=True)
     return 0
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -46,6 +47,13 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--router", default=DEFAULT_ENDPOINT, help="Zenoh endpoint the router listens on (default %(default)s)")
     launch.add_argument("--battery", type=name_value, action="append", default=[], metavar="SYSID=FRACTION", help="initial state of charge of one Cobot, 0..1 (repeatable)")
     launch.add_argument("--no-table", action="store_true", help="print plain status lines instead of redrawing a table")
+    hosting = launch.add_mutually_exclusive_group()
+    hosting.add_argument("--hosts", type=_cobot_count(199), default=None, metavar="H",
+                         help="spread the Cobots over H host processes (default: one per core, here "
+                              f"{os.cpu_count() or 1}, and never more than the Cobots: while the simulator waits at the "
+                              "lockstep barrier every core can step Cobots, and more processes than cores only add wake-ups)")
+    hosting.add_argument("--process-per-cobot", action="store_true",
+                         help="one host process per Cobot (isolation by the operating system; slower)")
     plot = sub.add_parser("plot", help="plot the telemetry logs (logs/cobot-K.tlog) of a run", description="Write PNG plots of every Cobot's telemetry log in a run folder: trajectory, attitude, battery, modes.")
     plot.add_argument("run_dir", metavar="RUN_DIR", type=_run_folder, help="the run folder of a launch")
     plot.add_argument("--out", metavar="DIR", type=Path, default=None, help="folder for the PNG files (default RUN_DIR/plots)")
@@ -83,10 +91,13 @@ def main(argv: list[str] | None = None) -> int:
                 parser.error(f"--battery {key}={value}: {value!r} is not a number")
             if not 0.0 <= fraction <= 1.0:
                 parser.error(f"--battery {key}={value}: fraction outside 0..1")
+        if args.hosts is not None and args.hosts > args.cobots:
+            parser.error(f"--hosts {args.hosts}: more hosts than the {args.cobots} cobots")
         run_dir = Path(args.run_dir) if args.run_dir else default_run_dir(keys.swarm)
         launcher = Launcher(cobots=args.cobots, speed=args.speed, duration=args.duration, run_dir=run_dir, keys=keys,
                             router=args.router, batteries=[f"{k}={v}" for k, v in args.battery],
-                            table=sys.stdout.isatty() and not args.no_table)
+                            table=sys.stdout.isatty() and not args.no_table, hosts=args.hosts,
+                            process_per_cobot=args.process_per_cobot)
         return asyncio.run(launcher.run())
     return 2
 

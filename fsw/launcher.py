@@ -1,9 +1,12 @@
 """The launcher: Zenoh router, child processes, live status table, orderly shutdown.
 
-Children are started with `asyncio.create_subprocess_exec` (never fork after Zenoh is open), each
-with its own log file in the run folder. A child that dies is reported with its exit status and
-log path while the others keep running. Ctrl-C, SIGTERM or the end of `--duration` (simulation
-seconds) stop every child: SIGTERM first, SIGKILL for any still alive after the grace period.
+Children (the sim, the homebase and the Cobot hosts, each host running a share of the Cobots) are
+started with `asyncio.create_subprocess_exec` (never fork after Zenoh is open), each with its own
+log file in the run folder. A host that dies is reported with its exit status, and so is each of
+its Cobots; a Cobot that stops inside a host that runs on (its flight software raised) is
+reported when its presence token vanishes. The others keep running. Ctrl-C, SIGTERM or the end of
+`--duration` (simulation seconds) stop every child: SIGTERM first, SIGKILL for any still alive
+after the grace period.
 """
 
 from __future__ import annotations
@@ -20,16 +23,36 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fsw.core.faults import FaultError, decode_table, describe
-from fsw.core.keys import HOMEBASE_NODE, SIM_NODE, Keys, cobot_node
+from fsw.core.keys import HOMEBASE_NODE, SIM_NODE, Keys, cobot_node, host_name, sysid_of_cobot_node
 from fsw.core.mavlink import DatagramParser, mav, px4_mode_parts
 from fsw.core.transport import Transport, TransportError
 
 log = logging.getLogger("launcher")
 
 STOP_GRACE_S = 4.0
+VANISHED_GRACE_S = 1.0  # a Cobot gone this long while its host runs on has stopped inside the host
 MODE_NAMES = {(1, 0): "MANUAL", (2, 0): "ALTCTL", (3, 0): "POSCTL", (4, 1): "READY", (4, 2): "TAKEOFF",
               (4, 3): "HOLD", (4, 4): "MISSION", (4, 5): "RTL", (4, 6): "LAND", (5, 0): "ACRO",
               (6, 0): "OFFBOARD", (7, 0): "STAB"}
+
+
+def default_hosts(cobots: int, cpus: int | None = None) -> int:
+    """One host process per core, never more than Cobots: while the simulator waits at the
+    barrier every core can step Cobots, and more processes than cores only add wake-ups."""
+    return max(1, min(cobots, cpus or os.cpu_count() or 1))
+
+
+def spread(sysids: list[int], hosts: int) -> list[list[int]]:
+    """Consecutive system ids in `hosts` groups whose sizes differ by one at most."""
+    if not 1 <= hosts <= len(sysids):
+        raise ValueError(f"{hosts} hosts for {len(sysids)} Cobots: use 1..{len(sysids)}")
+    size, extra = divmod(len(sysids), hosts)
+    groups, at = [], 0
+    for h in range(hosts):
+        n = size + (h < extra)
+        groups.append(sysids[at:at + n])
+        at += n
+    return groups
 
 
 @dataclass
@@ -37,6 +60,7 @@ class Child:
     name: str
     argv: list[str]
     log_path: Path
+    cobots: list[int] = field(default_factory=list)  # the Cobots a host process runs
     proc: asyncio.subprocess.Process | None = None
     exit_reported: bool = False
 
@@ -53,6 +77,7 @@ class NodeView:
     battery: int = -1
     members: int = 0
     dropped: int = 0
+    vanished_at: float | None = None  # wall time its presence token vanished, until reported
     links: dict[int, object] = field(default_factory=dict)  # peer -> latest SS_LINK_STATS
     _last: tuple[float, int] | None = field(default=None, repr=False)
 
@@ -89,7 +114,8 @@ def default_run_dir(swarm: str) -> Path:
 
 class Launcher:
     def __init__(self, *, cobots: int, speed: float, duration: float | None, run_dir: Path, keys: Keys,
-                 router: str, batteries: list[str], table: bool):
+                 router: str, batteries: list[str], table: bool, hosts: int | None = None,
+                 process_per_cobot: bool = False):
         self.cobots = cobots
         self.speed = speed
         self.duration = duration
@@ -98,7 +124,8 @@ class Launcher:
         self.router = router
         self.table = table
         self.children: list[Child] = []
-        self.views: dict[str, NodeView] = {}
+        self.views: dict[str, NodeView] = {}  # by node: sim, homebase, cobot-K
+        self._process_of: dict[str, Child] = {}  # node -> the process that runs it
         self.parser = DatagramParser()
         self.faults: list[str] = []  # the active link faults, described
         self.sim_time_usec = 0
@@ -109,12 +136,19 @@ class Launcher:
             sim_args += ["--battery", b]
         self._add(SIM_NODE, sim_args)
         self._add(HOMEBASE_NODE, py + ["fsw.homebase", "--cobots", str(cobots)] + common)
-        for k in range(1, cobots + 1):
-            self._add(cobot_node(k), py + ["fsw.cobot", "--sysid", str(k)] + common)
+        sysids = list(range(1, cobots + 1))
+        groups = spread(sysids, cobots if process_per_cobot else hosts or default_hosts(cobots))
+        for group in groups:
+            ids = f"{group[0]}-{group[-1]}" if len(group) > 1 else str(group[0])
+            self._add(host_name(group), py + ["fsw.cobot", "--sysid", ids] + common, group)
+        self.hosts = len(groups)
 
-    def _add(self, name: str, argv: list[str]) -> None:
-        self.children.append(Child(name, argv, self.run_dir / "logs" / f"{name}.out"))
-        self.views[name] = NodeView()
+    def _add(self, name: str, argv: list[str], cobots: list[int] = ()) -> None:
+        child = Child(name, argv, self.run_dir / "logs" / f"{name}.out", list(cobots))
+        self.children.append(child)
+        for node in [cobot_node(k) for k in cobots] or [name]:
+            self.views[node] = NodeView()
+            self._process_of[node] = child
 
     # --- Zenoh handlers ------------------------------------------------------------------------
     def _on_status(self, key: str, payload: bytes) -> None:
@@ -140,6 +174,7 @@ class Launcher:
         view = self.views.get(self.keys.node_of(key))
         if view is not None:
             view.alive = alive
+            view.vanished_at = None if alive else time.monotonic()
 
     def _on_clock(self, key: str, payload: bytes) -> None:
         for msg in self.parser.parse(payload):
@@ -167,7 +202,8 @@ class Launcher:
             transport.subscribe(self.keys.clock, self._on_clock)
             transport.subscribe(self.keys.ctl_faults, self._on_faults)
             transport.watch_presence(self.keys.alive("*"), self._on_presence)
-            print(f"Swarm '{self.keys.swarm}': router {self.router}, {self.cobots} cobots, run folder {self.run_dir}", flush=True)
+            print(f"Swarm '{self.keys.swarm}': router {self.router}, {self.cobots} cobots on {self.hosts} hosts, "
+                  f"run folder {self.run_dir}", flush=True)
             for child in self.children:
                 await self._start(child)
             await self._supervise()
@@ -186,13 +222,17 @@ class Launcher:
     async def _supervise(self) -> None:
         next_draw = 0.0
         while not self._stop.is_set():
+            now = time.monotonic()
             for child in self.children:
                 code = child.proc.returncode if child.proc else None
                 if code is not None and not child.exit_reported:
-                    child.exit_reported = True
-                    self.views[child.name].alive = False
-                    print(f"!! {child.name} exited with status {code}; log: {child.log_path}", flush=True)
-            now = time.monotonic()
+                    self._report_exit(child, code)
+            for node, view in self.views.items():
+                process = self._process_of[node]
+                if view.vanished_at is not None and now - view.vanished_at >= VANISHED_GRACE_S and process.name != node \
+                        and not process.exit_reported:
+                    view.vanished_at = None
+                    print(f"!! {node} stopped while {process.name} runs on; log: {self._node_log(node)}", flush=True)
             if now >= next_draw:
                 next_draw = now + (1.0 if self.table else 5.0)
                 self._draw()
@@ -200,6 +240,22 @@ class Launcher:
                 await asyncio.wait_for(self._stop.wait(), 0.2)
             except asyncio.TimeoutError:
                 pass
+
+    def _report_exit(self, child: Child, code: int) -> None:
+        child.exit_reported = True
+        if not child.cobots:
+            self.views[child.name].alive = False
+            print(f"!! {child.name} exited with status {code}; log: {child.log_path}", flush=True)
+            return
+        print(f"!! {child.name} exited with status {code} (cobots {', '.join(map(str, child.cobots))}); "
+              f"log: {child.log_path}", flush=True)
+        for sysid in child.cobots:
+            view = self.views[cobot_node(sysid)]
+            view.alive, view.vanished_at = False, None
+            print(f"!! {cobot_node(sysid)} exited with status {code}; log: {self._node_log(cobot_node(sysid))}", flush=True)
+
+    def _node_log(self, node: str) -> Path:
+        return self.run_dir / "logs" / f"{node}.log"
 
     async def _stop_children(self) -> None:
         running = [c for c in self.children if c.proc is not None and c.proc.returncode is None]
@@ -219,22 +275,23 @@ class Launcher:
     # --- status table ----------------------------------------------------------------------------
     def rows(self) -> list[str]:
         lines = [f"{'process':<11} {'alive':<5} {'sim time':>9} {'RTF':>5}  {'armed':<5} {'mode':<8} {'alt m':>6} {'batt':>5} {'drop':>5}  radio"]
-        for child in self.children:
-            v = self.views[child.name]
+        for name, v in self.views.items():
+            sysid = sysid_of_cobot_node(name)
+            child = self._process_of[name]
             alive = "yes" if v.alive and (child.proc is None or child.proc.returncode is None) else "NO"
             rtf = f"{v.rtf:5.2f}" if math.isfinite(v.rtf) else "    -"
             sim = f"{v.time_usec * 1e-6:8.1f}s"
-            if child.name.startswith("cobot-"):
+            if sysid is not None:
                 mode = MODE_NAMES.get(px4_mode_parts(v.custom_mode), "?")
                 alt = f"{v.altitude:6.2f}" if math.isfinite(v.altitude) else "     -"
                 bat = f"{v.battery:4d}%" if v.battery >= 0 else "    -"
                 extra = f"{'yes' if v.armed else 'no':<5} {mode:<8} {alt} {bat}"
-            elif child.name == SIM_NODE:
+            elif name == SIM_NODE:
                 extra = f"{'':<5} {'lockstep':<8} {v.members:>6} {'':>5}"
             else:
                 extra = f"{'':<5} {'':<8} {'':>6} {'':>5}"
-            radio = v.radio() if child.name != SIM_NODE else ""
-            lines.append(f"{child.name:<11} {alive:<5} {sim} {rtf}  {extra} {v.dropped:>5}  {radio}".rstrip())
+            radio = v.radio() if name != SIM_NODE else ""
+            lines.append(f"{name:<11} {alive:<5} {sim} {rtf}  {extra} {v.dropped:>5}  {radio}".rstrip())
         lines.append("link faults: " + ("; ".join(self.faults) if self.faults else "none"))
         return lines
 

@@ -7,7 +7,7 @@ import sys
 
 from fsw.core.cli_args import add_common, keys_from, name_value, non_negative_float, sysid
 from fsw.core.params import ParamError, ParamStore
-from fsw.core.runtime import run_node, setup_logging
+from fsw.core.runtime import run_stepping_node, setup_logging
 from sim_bridge.params import ALL
 
 
@@ -44,11 +44,10 @@ def main(argv: list[str] | None = None) -> int:
     setup_logging("sim", args.run_dir)
     from sim_bridge.bridge import SimBridge  # pybullet loads only once the arguments are good
 
-    async def node(transport, stop):
-        bridge = SimBridge(params, transport, keys, speed=args.speed, duration=args.duration, initial_soc=soc)
-        return await bridge.run(stop)
+    def node(transport, stop):
+        return SimBridge(params, transport, keys, speed=args.speed, duration=args.duration, initial_soc=soc).run(stop)
 
-    return run_node(node, args.router)
+    return run_stepping_node(node, args.router)
 
 
 if __name__ == "__main__":

@@ -1,26 +1,28 @@
 """The simulator loop: lockstep HIL with every live Cobot, physics, clock, radio links and status.
 
-Step k: sense every vehicle at t_k and publish its HIL datagram; wait until every barrier member
-has answered t_k (or the barrier's deadline passes, dropping the silent ones with their motors
-cut); apply the motor commands; every SIM_RADIO_PERIOD publish the propagation table of t_k on
-`sim/links` (each radio node's share on `sim/links/<node>`); advance pybullet by dt. `speed` paces simulation time against wall time (0 = as
-fast as possible). Presence tokens `alive/cobot-<sysid>` spawn vehicles.
+Step k: sense every vehicle at t_k and publish, per host process, one message of its Cobots' HIL
+datagrams; wait until every barrier member (a Cobot, whichever host runs it) has answered t_k (or
+the barrier's deadline passes, dropping the silent ones with their motors cut); apply the motor
+commands; every SIM_RADIO_PERIOD publish the propagation table of t_k on `sim/links` (each radio
+node's share on `sim/links/<node>`); advance pybullet by dt. `speed` paces simulation time against
+wall time (0 = as fast as possible). Presence tokens `hosted/<host>/cobot-<sysid>` spawn vehicles
+and say which host steps them.
 """
 
 from __future__ import annotations
 
-import asyncio
 import logging
+import threading
 import time
 
 from fsw.core.geo import GeoOrigin
 from fsw.core.keys import HOMEBASE_SYSID, SIM_NODE, SIM_SYSID, Keys, radio_node_name, sysid_of_cobot_node
-from fsw.core.mavlink import Codec, DatagramParser, mav
+from fsw.core.mavlink import Codec, mav
 from fsw.core.node_status import encode_status
 from fsw.core.params import ParamStore
-from fsw.core.transport import Publisher, Transport
+from fsw.core.transport import Inbox, Publisher, Transport
 from hil.barrier import LockstepBarrier
-from hil.contract import decode_actuators, encode_step
+from hil.contract import actuator_answers, encode_batch, encode_step
 from sim_bridge.airframe import Airframe
 from sim_bridge.radio_links import RadioLinks
 from sim_bridge.radio_model import RadioModel, encode_link_frames, node_shares
@@ -63,73 +65,72 @@ class SimBridge:
         self.links_period_usec = int(round(params["SIM_RADIO_PERIOD"] * 1e6))
         self.barrier = LockstepBarrier(params["SIM_LOCK_TMO"])
         self.vehicles: dict[int, SimVehicle] = {}
-        self.sensor_pubs: dict[int, Publisher] = {}
+        self.host_of: dict[int, str] = {}  # present Cobot -> the host that steps it
+        self.sensor_pubs: dict[str, Publisher] = {}  # by host
         self._share_pubs: dict[int, Publisher] = {}  # sim/links/<node> by radio node
-        self.present: set[int] = set()
         self.codec = Codec(SIM_SYSID, 0)
-        self.parser = DatagramParser()
+        self.dropped = 0  # actuator frames refused: malformed, or for a Cobot the host does not step
         self.time_usec = 0
-        self._done: asyncio.Future | None = None
-        self.wall_start = time.monotonic()
+        self._wake = threading.Event()  # set by every arrival in `_inbox` (Zenoh's threads)
+        self._inbox = Inbox(keyed=True, wake=self._wake)
+        self._answers = Inbox(keyed=True, wake=self._wake)
 
-    # --- event handlers (run in the loop) ---------------------------------------------------
+    # --- what arrived (drained by the loop) ----------------------------------------------------
+    def _drain(self) -> None:
+        for key, alive in self._inbox.drain():
+            self._on_presence(key, alive)
+        for key, payload in self._answers.drain():
+            self._on_actuator(key, payload)
+
     def _on_presence(self, key: str, alive: bool) -> None:
         sysid = sysid_of_cobot_node(self.keys.node_of(key))
         if sysid is None:
             return
+        host = self.keys.host_of(key)
         if alive:
-            self.present.add(sysid)
+            self.host_of[sysid] = host
+            if host not in self.sensor_pubs:
+                self.sensor_pubs[host] = self.transport.publisher(self.keys.hil_sensor(host), express=True)
             if sysid not in self.vehicles:
                 self._spawn(sysid)
-            log.info("cobot %d present", sysid)
-        else:
-            self.present.discard(sysid)
+            log.info("cobot %d present on %s", sysid, host)
+        elif self.host_of.get(sysid) == host:  # not a Cobot that has moved to another host since
+            del self.host_of[sysid]
             self.barrier.remove(sysid)
             self.vehicles[sysid].cut_motors()
             log.warning("cobot %d vanished: removed from the barrier, motors cut", sysid)
-            self._check_complete()
 
     def _spawn(self, sysid: int) -> None:
         east, north = spawn_point(sysid)
         z = self.terrain.height_at(east, north) + self.airframe.size[2] / 2 + 0.01
         soc = self.initial_soc.get(sysid, 1.0)
         self.vehicles[sysid] = SimVehicle(sysid, self.world, self.airframe, self.p, self.origin, (east, north, z), soc)
-        self.sensor_pubs[sysid] = self.transport.publisher(self.keys.hil_sensor(sysid))
         log.info("spawned cobot %d at E %.1f N %.1f (battery %.0f %%)", sysid, east, north, soc * 100)
 
     def _on_actuator(self, key: str, payload: bytes) -> None:
-        try:
-            sysid = self.keys.sysid_of_hil(key)
-        except ValueError:
-            self.parser.dropped += 1
-            return
-        vehicle = self.vehicles.get(sysid)
-        decoded = decode_actuators(self.parser.parse(payload))
-        if vehicle is None or sysid not in self.present or decoded is None:
-            self.parser.dropped += 1
-            return
-        time_usec, controls, armed = decoded
-        joined = self.barrier.answer(sysid, time_usec)
-        if joined:
-            log.info("cobot %d joined the lockstep barrier", sysid)
-        if joined or time_usec == self.time_usec:
-            vehicle.set_controls(controls, armed)
-        self._check_complete()
-
-    def _check_complete(self) -> None:
-        if self._done is not None and not self._done.done() and self.barrier.complete:
-            self._done.set_result(None)
+        """One host's answers: a HIL_ACTUATOR_CONTROLS frame per Cobot it steps."""
+        host = self.keys.host_of(key)
+        answers, dropped = actuator_answers(payload)
+        self.dropped += dropped
+        for sysid, time_usec, controls, armed in answers:
+            if self.host_of.get(sysid) != host:  # not present, or stepped by another host
+                self.dropped += 1
+                continue
+            joined = self.barrier.answer(sysid, time_usec)
+            if joined:
+                log.info("cobot %d joined the lockstep barrier", sysid)
+            if joined or time_usec == self.time_usec:
+                self.vehicles[sysid].set_controls(controls, armed)
 
     # --- the loop ----------------------------------------------------------------------------
-    async def run(self, stop: asyncio.Event) -> int:
+    def run(self, stop: threading.Event) -> int:
         t = self.transport
-        t.subscribe(self.keys.hil_actuator("*"), self._on_actuator)
-        t.watch_presence(self.keys.alive("cobot-$*"), self._on_presence)
+        t.inbox(self.keys.hil_actuator("*"), into=self._answers)
+        t.presence_inbox(self.keys.hosted("*", "cobot-$*"), self._inbox)
         t.declare_presence(self.keys.alive(SIM_NODE))
         clock = t.publisher(self.keys.clock)
         links = t.publisher(self.keys.sim_links)
         status = t.publisher(self.keys.status(SIM_NODE))
-        loop = asyncio.get_running_loop()
         pace_wall, pace_sim = time.monotonic(), 0.0
         next_status = 0.0
         next_links = 0
@@ -140,9 +141,9 @@ class SimBridge:
                 if self.duration is not None and sim_t >= self.duration:
                     log.info("duration %.1f s reached", self.duration)
                     break
-                await self._lockstep(loop)
+                self._lockstep()
                 for sysid, vehicle in self.vehicles.items():
-                    if sysid not in self.present:
+                    if sysid not in self.host_of:
                         vehicle.refresh()
                     vehicle.apply_controls(self.dt)
                 if self.time_usec >= next_links:
@@ -160,37 +161,34 @@ class SimBridge:
                 if self.speed > 0:
                     ahead = pace_wall + (self.time_usec * 1e-6 - pace_sim) / self.speed - now
                     if ahead > 0:
-                        await asyncio.sleep(ahead)
+                        stop.wait(ahead)
                     elif ahead < -0.5:  # far behind: do not sprint to catch up, re-anchor
                         pace_wall, pace_sim = now, self.time_usec * 1e-6
-                elif step % 50 == 0 or not self.barrier.members:
-                    await asyncio.sleep(0)
         finally:
             self.world.close()
         return 0
 
-    async def _lockstep(self, loop: asyncio.AbstractEventLoop) -> None:
-        for sysid in self.present:
-            vehicle = self.vehicles[sysid]
-            self.sensor_pubs[sysid].put(encode_step(self.codec, vehicle.sense(self.time_usec, self.dt)))
-        self.barrier.begin_step(self.time_usec, loop.time())
-        if not self.barrier.members:
-            return
-        self._done = loop.create_future()
-        self._check_complete()
-        timer = loop.call_at(self.barrier.deadline, self._timeout)
-        try:
-            await self._done
-        finally:
-            timer.cancel()
-            self._done = None
-        for sysid in self.barrier.expire(loop.time()):
+    def _lockstep(self) -> None:
+        """Publish step k to every host, then wait until every member answered it or the deadline."""
+        self._drain()
+        batches: dict[str, list[tuple[int, bytes]]] = {}
+        for sysid, host in self.host_of.items():
+            step = encode_step(self.codec, self.vehicles[sysid].sense(self.time_usec, self.dt))
+            batches.setdefault(host, []).append((sysid, step))
+        for host, entries in batches.items():
+            self.sensor_pubs[host].put(encode_batch(entries))
+        barrier = self.barrier
+        barrier.begin_step(self.time_usec, time.monotonic())
+        while barrier.members and not barrier.complete:
+            remaining = barrier.deadline - time.monotonic()
+            if remaining <= 0:
+                break
+            self._wake.wait(remaining)
+            self._wake.clear()
+            self._drain()
+        for sysid in barrier.expire(time.monotonic()):
             self.vehicles[sysid].cut_motors()
-            log.warning("cobot %d silent for %.2f s: dropped from the barrier, motors cut", sysid, self.barrier.timeout_s)
-
-    def _timeout(self) -> None:
-        if self._done is not None and not self._done.done():
-            self._done.set_result(None)
+            log.warning("cobot %d silent for %.2f s: dropped from the barrier, motors cut", sysid, barrier.timeout_s)
 
     def _publish_links(self, whole: Publisher) -> None:
         """The propagation table at the current step, from every spawned Cobot and the Home-base:
@@ -206,4 +204,4 @@ class SimBridge:
 
     def _status_frame(self) -> bytes:
         return encode_status(self.codec, self.time_usec, mav.SS_NODE_KIND_SIM, members=len(self.barrier.members),
-                             dropped=self.parser.dropped)
+                             dropped=self.dropped)

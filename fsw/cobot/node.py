@@ -1,31 +1,31 @@
-"""The Cobot process: HIL steps in, actuators out, MAVLink over the radio, all on sim time.
+"""One hosted Cobot: HIL steps in, actuators out, MAVLink over the radio, all on sim time.
 
-Zenoh callbacks only store bytes: the latest HIL step goes into a one-slot mailbox (a Cobot
-that falls behind skips to the newest step instead of queueing), radio frames are parsed and
-dispatched in the loop. Any exception while handling one frame is counted and logged; it never
-stops the process. Every frame sent and received, and the simulator's ground truth at 10 Hz,
-go into the Cobot's telemetry log (logs/cobot-K.tlog). An injected MAVLINK_SIGNAL failure
-silences the radio both ways; only the injection command that ends it still gets through.
+The Cobot owns no I/O of its own: its host (`fsw.cobot.host`) hands it each step's sensor datagram
+and publishes what it returns, and its radio is a node on the host's `Air`. Everything else is its
+own, as a process of its own would make it: parameters, mission, state files, telemetry log,
+radio node, random seeds and MAVLink sequence. Any exception while handling one radio frame is
+counted and logged and never stops the Cobot; an exception in its step stops it (the host's
+business). Every frame sent and received, and the simulator's ground truth at 10 Hz, go into
+the Cobot's telemetry log (logs/cobot-K.tlog). An injected MAVLINK_SIGNAL failure silences the
+radio both ways; only the injection command that ends it still gets through.
 """
 
 from __future__ import annotations
 
-import asyncio
 import logging
 import time
 from pathlib import Path
 
-from fsw.core.keys import HOMEBASE_SYSID, Keys, cobot_node
+from fsw.core.keys import HOMEBASE_SYSID, cobot_node
 from fsw.core.mavlink import DatagramParser, mav
 from fsw.core.node_status import encode_status
 from fsw.core.params import ParamStore
-from fsw.core.radio_port import RadioPort
+from fsw.core.radio_port import Air, RadioPort
 from fsw.core.tlog import TlogWriter
-from fsw.core.transport import Transport
 from fsw.cobot.commands import command_of
 from fsw.cobot.flight import FlightSoftware
 from fsw.cobot.mavlink_endpoint import MavlinkEndpoint
-from hil.contract import decode_step, encode_actuators
+from hil.contract import HIL_STATE, decode_step, encode_actuators, step_frames
 
 log = logging.getLogger("cobot")
 
@@ -47,32 +47,26 @@ def ends_signal_failure(msg) -> bool:
 
 
 class CobotNode:
-    def __init__(self, sysid: int, params: ParamStore, transport: Transport, keys: Keys, run_dir: Path | None = None):
+    def __init__(self, sysid: int, params: ParamStore, air: Air, run_dir: Path | None = None):
         self.sysid = sysid
         self.node = cobot_node(sysid)
-        self.transport = transport
-        self.keys = keys
         self.fsw = FlightSoftware(params, lambda severity, text: self.endpoint.statustext(severity, text), seed=sysid)
         self._outbox: list[bytes] = []
         mission_path = run_dir / "state" / f"{self.node}.mission.json" if run_dir is not None else None
         self.endpoint = MavlinkEndpoint(sysid, self.fsw, params, self._outbox.append, mission_path)
         self.tlog = TlogWriter(run_dir / "logs" / f"{self.node}.tlog", time.time_ns() // 1000) if run_dir else None
-        self.radio = RadioPort(self.node, sysid, seed=sysid)
+        self.radio = RadioPort(self.node, sysid, sysid, air)
         self.endpoint.telemetry.add_builder(mav.MAVLINK_MSG_ID_RADIO_STATUS, self._radio_status, RADIO_STATUS_PERIOD_S)
         self.radio_queue_full = 0
-        self.hil_parser = DatagramParser()
+        self.bad_steps = 0  # sensor datagrams that were not a step
         self.radio_parser = DatagramParser()
         self.errors = 0
         self.silenced = 0  # frames dropped while the MAVLink signal is failed
-        self._latest: bytes | None = None
-        self._wake = asyncio.Event()
+        self._datagram = b""
+        self._time_usec = 0
         self._next_status = 0
         self._next_truth_log = 0
         self._next_flush = 0
-
-    def _on_sensor(self, key: str, payload: bytes) -> None:
-        self._latest = payload
-        self._wake.set()
 
     def _on_radio(self, payload: bytes) -> None:
         """MAVLink frames the radio delivered to this Cobot."""
@@ -107,57 +101,45 @@ class CobotNode:
         if self.tlog is not None:
             self.tlog.write(self.fsw.now, frame)
 
-    async def run(self, stop: asyncio.Event) -> int:
-        t = self.transport
-        self.radio.open(t, self.keys)
-        actuator = t.publisher(self.keys.hil_actuator(self.sysid))
-        status = t.publisher(self.keys.status(self.node))
-        t.subscribe(self.keys.hil_sensor(self.sysid), self._on_sensor)
-        t.declare_presence(self.keys.alive(self.node))
-        log.info("cobot %d up, waiting for the simulator", self.sysid)
-        stopper = asyncio.create_task(self._wake_on(stop))
-        try:
-            while not stop.is_set():
-                await self._wake.wait()
-                if stop.is_set():
-                    break
-                self._wake.clear()
-                payload, self._latest = self._latest, None
-                if payload is None:
-                    continue
-                msgs = self.hil_parser.parse(payload)
-                step = decode_step(msgs)
-                if step is None:
-                    self.hil_parser.dropped += 1
-                    continue
-                controls, armed = self.fsw.step(step)
-                actuator.put(encode_actuators(self.endpoint.codec, step.time_usec, controls, armed))
-                for delivered in self.radio.poll(step.time_usec):
-                    self._on_radio(delivered)
-                self.endpoint.after_step(step.time_usec)
-                if step.time_usec >= self._next_flush:  # one radio packet per 20 ms, not per step
-                    self._next_flush = step.time_usec + RADIO_BATCH_US
-                    self._flush(self.fsw.injector.mavlink_signal_off)
-                if step.time_usec >= self._next_truth_log:
-                    self._next_truth_log = step.time_usec + TRUTH_LOG_PERIOD_US
-                    self._log_truth(msgs)
-                if step.time_usec >= self._next_status:
-                    self._next_status = step.time_usec + STATUS_PERIOD_US
-                    status.put(self._status_frame(step.time_usec))
-        finally:
-            stopper.cancel()
-            if self.tlog is not None:
-                self.tlog.close()
-        return 0
+    def step(self, datagram: bytes) -> bytes | None:
+        """One HIL step: the HIL_ACTUATOR_CONTROLS frame answering it, or None (counted) when the
+        datagram is not a step."""
+        step = decode_step(datagram)
+        if step is None:
+            self.bad_steps += 1
+            return None
+        self._datagram, self._time_usec = datagram, step.time_usec
+        controls, armed = self.fsw.step(step)
+        return encode_actuators(self.endpoint.codec, step.time_usec, controls, armed)
 
-    def _log_truth(self, msgs) -> None:
-        for msg in msgs:
-            if msg.get_msgId() == mav.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
-                self._log(msg.get_msgbuf())
+    def after_step(self) -> bytes | None:
+        """The work of the step that the simulator need not wait for: radio, telemetry, logs.
+        Returns the SS_NODE_STATUS frames when a status is due (once per simulated second)."""
+        now = self._time_usec
+        for delivered in self.radio.poll(now):
+            self._on_radio(delivered)
+        self.endpoint.after_step(now)
+        if now >= self._next_flush:  # one radio packet per 20 ms, not per step
+            self._next_flush = now + RADIO_BATCH_US
+            self._flush(self.fsw.injector.mavlink_signal_off)
+        if now >= self._next_truth_log:
+            self._next_truth_log = now + TRUTH_LOG_PERIOD_US
+            self._log_truth()
+        if now >= self._next_status:
+            self._next_status = now + STATUS_PERIOD_US
+            return self._status_frame(now)
+        return None
 
-    async def _wake_on(self, stop: asyncio.Event) -> None:
-        await stop.wait()
-        self._wake.set()
+    def close(self) -> None:
+        """The Cobot stops: its radio leaves the air and its log is written out."""
+        self.radio.close()
+        if self.tlog is not None:
+            self.tlog.close()
+
+    def _log_truth(self) -> None:
+        truth = step_frames(self._datagram).get(HIL_STATE.id)
+        if truth is not None:
+            self._log(self._datagram[truth.start:truth.stop])
 
     def _radio_status(self):
         """RADIO_STATUS as a SiK radio reports it, for the link toward the homebase (or the best
@@ -177,7 +159,7 @@ class CobotNode:
         state, home, bat = fsw.state.latest, fsw.home.latest, fsw.battery.latest
         alt = home.pos[2] - state.pos[2] if state is not None and home is not None else float("nan")
         battery = int(round(bat.remaining * 100)) if bat is not None and bat.remaining >= 0 else -1
-        dropped = self.hil_parser.dropped + self.radio_parser.dropped + self.errors
+        dropped = self.bad_steps + self.radio_parser.dropped + self.errors
         return encode_status(self.endpoint.codec, now, mav.SS_NODE_KIND_COBOT, armed=fsw.commander.armed,
                              custom_mode=self.endpoint.custom_mode(), altitude=alt, battery=battery,
                              dropped=dropped) + self.radio.stats_frames(self.endpoint.codec)

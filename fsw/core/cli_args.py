@@ -50,6 +50,26 @@ def sysid(text: str) -> int:
     return value
 
 
+def sysid_list(text: str) -> list[int]:
+    """System ids as ranges and lists: "3", "1-16", "1-4,9,12-13"; each once, within 1..199."""
+    ids: list[int] = []
+    for part in text.split(","):
+        first, dash, last = part.strip().partition("-")
+        try:
+            lo = hi = sysid(first)
+            if dash:
+                hi = sysid(last)
+        except argparse.ArgumentTypeError as exc:
+            raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
+        if hi < lo:
+            raise argparse.ArgumentTypeError(f"{text!r}: range {part.strip()} runs backwards")
+        ids += range(lo, hi + 1)
+    repeated = sorted({k for k in ids if ids.count(k) > 1})
+    if repeated:
+        raise argparse.ArgumentTypeError(f"{text!r}: system id {repeated[0]} given twice")
+    return ids
+
+
 def name_value(text: str) -> tuple[str, str]:
     name, sep, value = text.partition("=")
     if not sep or not name or not value:

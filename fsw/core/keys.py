@@ -17,11 +17,17 @@ class Keys:
     def alive(self, node: str) -> str:
         return f"{self.root}/alive/{node}"
 
-    def hil_sensor(self, sysid: int | str) -> str:
-        return f"{self.root}/hil/{sysid}/sensor"
+    def hosted(self, host: str, node: str) -> str:
+        """Presence of a Cobot `node` on the host process `host`: the simulator's lockstep roster."""
+        return f"{self.root}/hosted/{host}/{node}"
 
-    def hil_actuator(self, sysid: int | str) -> str:
-        return f"{self.root}/hil/{sysid}/actuator"
+    def hil_sensor(self, host: str) -> str:
+        """One physics step for every Cobot of `host` (sim -> host)."""
+        return f"{self.root}/hil/{host}/sensor"
+
+    def hil_actuator(self, host: str) -> str:
+        """The actuator answers of every Cobot of `host` for one step (host -> sim)."""
+        return f"{self.root}/hil/{host}/actuator"
 
     def radio(self, node: str) -> str:
         """What `node` transmits for every radio in range: beacons and floods."""
@@ -55,13 +61,19 @@ class Keys:
         """The last path element of a key: the node name of `alive/<node>` or `radio/<node>`."""
         return key.rsplit("/", 1)[-1]
 
-    def sysid_of_hil(self, key: str) -> int:
-        """The system id of a `hil/<sysid>/...` key."""
-        return int(key.split("/")[-2])
+    def host_of(self, key: str) -> str:
+        """The host of a `hil/<host>/...` or `hosted/<host>/<node>` key."""
+        return key.split("/")[-2]
 
 
 def cobot_node(sysid: int) -> str:
     return f"cobot-{sysid}"
+
+
+def host_name(sysids) -> str:
+    """The name of the host process of these Cobots: `host-<lowest system id>`, unique as long as
+    no Cobot is hosted twice (which the swarm refuses anyway: one system id, one flight software)."""
+    return f"host-{min(sysids)}"
 
 
 HOMEBASE_NODE = "homebase"

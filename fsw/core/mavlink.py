@@ -10,7 +10,7 @@ everything that is not a valid frame of the dialect is counted and dropped.
 from __future__ import annotations
 
 import struct
-from typing import Iterable
+from typing import Iterable, NamedTuple
 
 from fsw.core.dialect import shapeshifter as mav
 
@@ -41,9 +41,160 @@ class Codec:
     def encode_all(self, msgs: Iterable[MAVLinkMessage]) -> bytes:
         return b"".join(self.encode(m) for m in msgs)
 
+    def frame(self, fmt: "WireFormat", **fields) -> bytes:
+        """One frame of `fmt` from its fields (arrays as sequences, missing fields 0), without a
+        message object. The same bytes `encode` writes."""
+        return self.wire_frame(fmt, fmt.payload(fields))
+
+    def wire_frame(self, fmt: "WireFormat", payload: bytes) -> bytes:
+        """One frame of `fmt` around its full payload (`fmt.struct.pack` of the wire values, the
+        lockstep's hot path)."""
+        seq = self.mav.seq
+        self.mav.seq = (seq + 1) % 256
+        payload = payload.rstrip(b"\x00") or b"\x00"  # MAVLink 2 drops trailing zeros, keeps one byte
+        msg_id = fmt.id
+        header = _V2_HEADER.pack(_V2, len(payload), 0, 0, seq, self.sysid, self.compid, msg_id & 0xFFFF, msg_id >> 16)
+        crc = mav.mcrf4xx(fmt.crc_extra, mav.mcrf4xx(payload, mav.mcrf4xx(header[1:], 0xFFFF)))
+        return header + payload + _CRC.pack(crc)
+
+
+_V2 = mav.PROTOCOL_MARKER_V2
+_V2_HEADER = struct.Struct("<BBBBBBBHB")  # magic, len, incompat, compat, seq, sys, comp, msgid low 16, high 8
+_CRC = struct.Struct("<H")
+
+
+class WireFormat:
+    """One message type's payload as a flat tuple in wire order (arrays spread out), for hot paths
+    that read or write a few fields of known messages without building message objects.
+    `at[name]` is the index of a field's (first) value in that tuple."""
+
+    def __init__(self, msgtype):
+        self.id = msgtype.id
+        self.struct = msgtype.unpacker
+        self.size = self.struct.size
+        self.crc_extra = bytes([msgtype.crc_extra])
+        self.lengths = dict(zip(msgtype.ordered_fieldnames, msgtype.lengths))
+        starts = [sum(msgtype.lengths[:j]) for j in range(len(msgtype.lengths))]
+        self.at = dict(zip(msgtype.ordered_fieldnames, starts))
+        self._width = sum(msgtype.lengths)
+
+    def require_order(self, *names: str) -> "WireFormat":
+        """Check that the wire order of the fields is `names` (for code that packs the wire tuple
+        itself): a dialect that changed fails here, at import, not with wrong values."""
+        if tuple(self.at) != names:
+            raise ValueError(f"wire order of message {self.id} is {tuple(self.at)}, code expects {names}")
+        return self
+
+    def values(self, payload: bytes) -> tuple:
+        """The wire values of a (possibly truncated) payload."""
+        if len(payload) < self.size:
+            payload += bytes(self.size - len(payload))
+        return self.struct.unpack_from(payload)
+
+    def payload(self, fields: dict) -> bytes:
+        """The full (untruncated) payload of `fields`."""
+        flat = [0] * self._width
+        at, lengths = self.at, self.lengths
+        for name, value in fields.items():
+            i = at[name]
+            if lengths[name] == 1:
+                flat[i] = value.encode() if isinstance(value, str) else value
+            else:
+                flat[i:i + lengths[name]] = value
+        return self.struct.pack(*flat)
+
+
+class Frame(NamedTuple):
+    """An unsigned MAVLink 2 frame of a known message, its CRC checked."""
+
+    msg_id: int
+    system: int
+    component: int
+    seq: int
+    payload: bytes  # as sent (MAVLink 2 may have cut trailing zeros)
+    start: int  # where the frame stands in its datagram
+    stop: int
+
+
+def split_frames(data: bytes) -> tuple[list[Frame], int, int]:
+    """The unsigned MAVLink 2 frames at the start of a datagram: (frames, frames dropped for an
+    unknown id or a bad CRC, offset where the frames end). Splitting stops at the first byte that
+    does not start such a frame (MAVLink 1, a signed frame, garbage) or at a frame cut short; the
+    caller decides what the rest is."""
+    frames: list[Frame] = []
+    bad, at, end = 0, 0, len(data)
+    crc16 = mav.mcrf4xx
+    while end - at >= 12 and data[at] == _V2 and data[at + 2] == 0:
+        stop = at + 12 + data[at + 1]
+        if stop > end:
+            break
+        _, _, _, _, seq, system, component, low, high = _V2_HEADER.unpack_from(data, at)
+        msg_id = low | high << 16
+        msgtype = mav.mavlink_map.get(msg_id)
+        if msgtype is None or crc16(bytes([msgtype.crc_extra]), crc16(data[at + 1:stop - 2], 0xFFFF)) != _CRC.unpack_from(data, stop - 2)[0]:
+            bad += 1
+        else:
+            frames.append(Frame(msg_id, system, component, seq, data[at + 10:stop - 2], at, stop))
+        at = stop
+    return frames, bad, at
+
+
+class _Plan:
+    """How to turn one message type's payload into its field values, worked out once per type.
+
+    The same steps as the dialect's `MAVLink.decode` (zero-pad the truncated payload, unpack,
+    reorder the wire order into declaration order, gather arrays, end strings at their NUL), with
+    the per-call bookkeeping done here instead of on every frame."""
+
+    __slots__ = ("msgtype", "unpacker", "size", "crc_extra", "reorder", "arrays", "strings")
+
+    def __init__(self, msgtype):
+        self.msgtype = msgtype
+        self.unpacker = msgtype.unpacker
+        self.size = msgtype.unpacker.size
+        self.crc_extra = bytes([msgtype.crc_extra])
+        orders, lengths = msgtype.orders, msgtype.lengths
+        self.arrays = sum(lengths) != len(lengths)
+        if self.arrays:
+            self.reorder = [(sum(lengths[:o]), lengths[o]) for o in orders]
+        else:
+            self.reorder = list(orders)
+        self.strings: list[int] | None = None  # declaration indices of char fields, found on first use
+
+    def fields(self, payload: bytes) -> list:
+        values = self.unpacker.unpack(payload)
+        if self.arrays:
+            fields = []
+            for tip, length in self.reorder:
+                field = values[tip]
+                fields.append(field if length == 1 or isinstance(field, bytes) else list(values[tip:tip + length]))
+        else:
+            fields = [values[i] for i in self.reorder]
+        strings = self.strings
+        if strings is None:
+            strings = self.strings = [i for i, f in enumerate(fields) if isinstance(f, bytes)]
+        for i in strings:
+            fields[i] = fields[i].rstrip(b"\x00")
+        return fields
+
+
+_PLANS: dict[int, _Plan] = {}
+
+
+def _plan(msg_id: int) -> _Plan:
+    plan = _PLANS.get(msg_id)
+    if plan is None:
+        plan = _PLANS[msg_id] = _Plan(mav.mavlink_map[msg_id])
+    return plan
+
 
 class DatagramParser:
-    """Parses whole datagrams into messages; counts and drops everything malformed."""
+    """Parses whole datagrams into messages; counts and drops everything malformed.
+
+    Unsigned MAVLink 2 frames, nearly all the swarm's traffic, are split and decoded here: the
+    dialect's byte-wise parser costs about 19 us per frame, this about 5. Anything else (MAVLink 1,
+    signed frames, bytes that are not a frame) goes to the dialect's robust parser, which resyncs
+    on the next frame marker."""
 
     def __init__(self) -> None:
         self._mav = mav.MAVLink(None, 0, 0)
@@ -52,6 +203,31 @@ class DatagramParser:
         self.dropped = 0
 
     def parse(self, data: bytes) -> list[MAVLinkMessage]:
+        frames, bad, at = split_frames(data)
+        self.dropped += bad
+        out = [msg for msg in map(self._message, frames, (data,) * len(frames)) if msg is not None]
+        if at < len(data):
+            out += self._parse_robust(data[at:])
+        self.received += len(out)
+        return out
+
+    def _message(self, frame: Frame, data: bytes) -> MAVLinkMessage | None:
+        """The message object of a split frame, as the dialect's decode builds it."""
+        plan = _plan(frame.msg_id)
+        payload = frame.payload
+        padded = payload + bytes(plan.size - len(payload)) if len(payload) < plan.size else payload[:plan.size]
+        try:
+            msg = plan.msgtype(*plan.fields(padded))
+        except (struct.error, TypeError, ValueError):
+            self.dropped += 1
+            return None
+        msg._msgbuf = bytearray(data[frame.start:frame.stop])
+        msg._payload = msg._msgbuf[6:-2]  # as the dialect's decode sets it
+        msg._crc = _CRC.unpack_from(data, frame.stop - 2)[0]
+        msg._header = mav.MAVLink_header(frame.msg_id, 0, 0, len(payload), frame.seq, frame.system, frame.component)
+        return msg
+
+    def _parse_robust(self, data: bytes) -> list[MAVLinkMessage]:
         parser = self._mav
         out: list[MAVLinkMessage] = []
         try:
@@ -70,7 +246,6 @@ class DatagramParser:
         parser.buf_index = 0
         parser.expected_length = mav.HEADER_LEN_V1 + 2
         parser.have_prefix_error = False
-        self.received += len(out)
         return out
 
 

@@ -1,13 +1,15 @@
-"""A node's radio on the swarm's air: the thin I/O wrapper around `radio.MeshNode`.
+"""The radios of one process on the swarm's air: `Air` carries transmissions, `RadioPort` is one
+node's radio around `radio.MeshNode`.
 
-A node transmits floods and beacons on `radio/<node>`, which every other node hears, and unicast
-on `radio/<node>/<next hop>`, which only that next hop hears: a radio drops unicast for another
-node anyway, and leaving it out keeps the air's cost linear in the swarm's traffic instead of
-multiplying it by the number of nodes. Whether a transmission is actually received is the mesh
-layer's decision, from the simulator's propagation table (its share, `sim/links/<node>`) and the injected faults
-(`ctl/faults`), both kept here as their latest value. Time is the node's simulation time, passed
-to `poll`. What arrives on the air waits in an `Inbox` (no wake-up of the loop per packet);
-`poll` does the work once per step.
+A process holds one `Air` and one `RadioPort` per radio node it runs (a Cobot host many, the
+homebase one). A transmission reaches the other nodes of the same process directly, never through
+Zenoh, and the other processes through Zenoh: floods and beacons on `radio/<node>`, which every
+process takes in, unicast on `radio/<node>/<next hop>`, which only the process of that next hop
+subscribes (a radio drops unicast for another node anyway). Whether a node actually receives what
+reaches it is its mesh layer's decision (`RadioRx`), from the simulator's propagation table (the
+node's share, `sim/links/<node>`) and the injected faults (`ctl/faults`), the same for a neighbour
+in the process as for one across the network. What arrives from other processes (packets, tables)
+waits in inboxes (no wake-up of the loop per packet) and is taken when a node polls.
 """
 
 from __future__ import annotations
@@ -18,63 +20,134 @@ from fsw.core.faults import FaultError, FaultTable, decode_table
 from fsw.core.keys import Keys, radio_node_name
 from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.radio import (
-    BROADCAST, LinkFaults, LinkStats, LinkTable, MeshNode, encode_link_stats, next_hop_of,
+    BROADCAST, HEADER, LinkFaults, LinkStats, LinkTable, MeshNode, encode_link_stats, next_hop_of,
 )
 from fsw.core.transport import Inbox, Publisher, Transport
 
 log = logging.getLogger("radio")
 
 
+class Air:
+    """What the radios of one process hear: each other directly, other processes over Zenoh."""
 
-class RadioPort:
-    def __init__(self, node_name: str, node_id: int, seed: int):
-        self.node_name = node_name
-        self.node_id = node_id
-        self.links = LinkTable()
-        self.faults = LinkFaults()
-        self.fault_table = FaultTable()
-        self.mesh = MeshNode(node_id, seed, self.links, self.faults)
-        self._air = Inbox()
-        self._unicast: dict[int, Publisher] = {}
-        self._links_parser = DatagramParser()
+    def __init__(self) -> None:
+        self._ports: dict[int, RadioPort] = {}
+        self._transport: Transport | None = None
+        self._keys: Keys | None = None
+        self._remote = Inbox()
+        self._fault_tables = Inbox()
+        self._pubs: dict[tuple[int, int], Publisher] = {}  # (transmitter, next hop or BROADCAST)
         self._faults_parser = DatagramParser()
+        self.malformed = 0  # packets from other processes too short to carry a mesh header
         self.bad_fault_tables = 0
-        self._now = 0
-        self._described: list[str] = []
+
+    @property
+    def dropped(self) -> int:
+        """What this process's air refused: short packets, bad frames and invalid fault tables."""
+        return self.malformed + self.bad_fault_tables + self._faults_parser.dropped
 
     def open(self, transport: Transport, keys: Keys) -> None:
+        """Take in what other processes transmit, and the fault table, for every attached node."""
         self._transport, self._keys = transport, keys
-        self._flood = transport.publisher(keys.radio(self.node_name))
-        self._air = transport.inbox(keys.radio("*"), keys.radio_to("*", self.node_name))
-        transport.subscribe(keys.sim_links_of(self.node_name), self._on_links)
-        transport.subscribe(keys.ctl_faults, self._on_faults)
+        transport.inbox(keys.radio("*"), into=self._remote)
+        transport.inbox(keys.ctl_faults, into=self._fault_tables, remote_only=False)
+        for port in self._ports.values():
+            self._subscribe(port)
 
-    def _transmit(self, packet: bytes) -> None:
-        hop = next_hop_of(packet)
-        if hop == BROADCAST:
-            self._flood.put(packet)
-            return
-        pub = self._unicast.get(hop)
-        if pub is None:
-            pub = self._unicast[hop] = self._transport.publisher(self._keys.radio_to(self.node_name, radio_node_name(hop)))
-        pub.put(packet)
+    def attach(self, port: RadioPort) -> None:
+        if port.node_id in self._ports:
+            raise ValueError(f"radio node {port.node_id} is already on this process's air")
+        self._ports[port.node_id] = port
+        if self._transport is not None:
+            self._subscribe(port)
 
-    # --- what arrives from Zenoh ----------------------------------------------------------------
-    def _on_links(self, key: str, payload: bytes) -> None:
-        msgs = [m for m in self._links_parser.parse(payload) if m.get_msgId() == mav.MAVLINK_MSG_ID_SS_RADIO_LINK]
-        self.links.update(msgs, msgs[0].time_usec if msgs else self._now)
+    def detach(self, port: RadioPort) -> None:
+        """The node stopped: it neither transmits nor hears any more."""
+        self._ports.pop(port.node_id, None)
 
-    def _on_faults(self, key: str, payload: bytes) -> None:
+    def _subscribe(self, port: RadioPort) -> None:
+        t, keys = self._transport, self._keys
+        t.inbox(keys.radio_to("*", port.node_name), into=self._remote)
+        t.inbox(keys.sim_links_of(port.node_name), into=port.link_tables)
+
+    def _take_faults(self, payload: bytes) -> None:
         try:
             table = decode_table(self._faults_parser.parse(payload))
         except FaultError as exc:
             self.bad_fault_tables += 1
             log.warning("fault table ignored: %s", exc)
             return
+        for port in self._ports.values():
+            port.set_faults(table)
+
+    def transmit(self, sender: RadioPort, packet: bytes) -> None:
+        """Put one of `sender`'s packets on the air."""
+        hop = next_hop_of(packet)
+        if hop != BROADCAST and hop in self._ports:
+            self._ports[hop].heard.append(packet)  # unicast to a node of this process
+            return
+        if hop == BROADCAST:
+            for port in self._ports.values():
+                if port is not sender:
+                    port.heard.append(packet)
+        if self._transport is not None:
+            self._publisher(sender, hop).put(packet)
+
+    def _publisher(self, sender: RadioPort, hop: int) -> Publisher:
+        pub = self._pubs.get((sender.node_id, hop))
+        if pub is None:
+            key = (self._keys.radio(sender.node_name) if hop == BROADCAST
+                   else self._keys.radio_to(sender.node_name, radio_node_name(hop)))
+            pub = self._pubs[(sender.node_id, hop)] = self._transport.publisher(key)
+        return pub
+
+    def pump(self) -> None:
+        """Hand what other processes transmitted to the nodes it is for, and the latest fault table
+        to every node."""
+        tables = self._fault_tables.drain()
+        if tables:
+            self._take_faults(tables[-1])
+        for packet in self._remote.drain():
+            if len(packet) < HEADER.size:
+                self.malformed += 1
+                continue
+            hop = next_hop_of(packet)
+            if hop == BROADCAST:
+                for port in self._ports.values():
+                    port.heard.append(packet)
+            else:
+                port = self._ports.get(hop)
+                if port is not None:
+                    port.heard.append(packet)
+
+
+class RadioPort:
+    """One node's radio: the latest propagation table and fault table, the mesh layer, and what
+    the air brought since the last poll."""
+
+    def __init__(self, node_name: str, node_id: int, seed: int, air: Air):
+        self.node_name = node_name
+        self.node_id = node_id
+        self.links = LinkTable()
+        self.faults = LinkFaults()
+        self.fault_table = FaultTable()
+        self.mesh = MeshNode(node_id, seed, self.links, self.faults)
+        self.heard: list[bytes] = []  # transmissions that reached this node, filled by the air
+        self.link_tables = Inbox()  # its share of the propagation table, as the simulator puts it
+        self._air = air
+        self._links_parser = DatagramParser()
+        self._now = 0
+        self._described: list[str] = []
+        air.attach(self)
+
+    def _take_links(self, payload: bytes) -> None:
+        msgs = [m for m in self._links_parser.parse(payload) if m.get_msgId() == mav.MAVLINK_MSG_ID_SS_RADIO_LINK]
+        self.links.update(msgs, msgs[0].time_usec if msgs else self._now)
+
+    def set_faults(self, table: FaultTable) -> None:
         self.fault_table = table
         self.faults.update(table)
 
-    # --- the node's side --------------------------------------------------------------------------
     def send(self, frames: bytes, dst: int = BROADCAST) -> bool:
         """Queue MAVLink frames for `dst` (a radio node, or BROADCAST); False when the queue is full."""
         return self.mesh.send(frames, dst, self._now)
@@ -83,19 +156,28 @@ class RadioPort:
         """One step of the radio at simulation time `now`: hear what arrived, transmit what is due;
         returns the payloads (MAVLink frames) delivered to this node."""
         self._now = now
+        tables = self.link_tables.drain()
+        if tables:
+            self._take_links(tables[-1])
+        self._air.pump()
         delivered: list[bytes] = []
-        for packet in self._air.drain():
-            delivered += self.mesh.on_air(packet, now)
+        if self.heard:
+            heard, self.heard = self.heard, []
+            for packet in heard:
+                delivered += self.mesh.on_air(packet, now)
         delivered += self.mesh.arrivals(now)
         for packet in self.mesh.tick(now):
-            self._transmit(packet)
+            self._air.transmit(self, packet)
         self._log_fault_changes(now)
         return delivered
+
+    def close(self) -> None:
+        self._air.detach(self)
 
     def _log_fault_changes(self, now: int) -> None:
         described = self.faults.describe(now)
         if described != self._described:
-            log.info("active link faults: %s", "; ".join(described) or "none")
+            log.info("%s: active link faults: %s", self.node_name, "; ".join(described) or "none")
             self._described = described
 
     def stats(self) -> list[LinkStats]:
@@ -103,6 +185,3 @@ class RadioPort:
 
     def stats_frames(self, codec: Codec) -> bytes:
         return encode_link_stats(codec, self._now, self.stats())
-
-    def active_faults(self) -> list[str]:
-        return self.faults.describe(self._now)

@@ -3,14 +3,20 @@
 `run_node` opens the Zenoh transport, runs the node's coroutine until it returns or SIGINT/SIGTERM
 arrives, and closes the transport on every path (a session left open hangs the interpreter at
 exit). The exit status is the node's return value.
+
+A process that runs several nodes (a Cobot host) says whose code runs with `logging_as(node)`:
+every record carries that node's name, and each node also gets a log file of its own.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextvars
 import logging
 import signal
 import sys
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Awaitable, Callable
 
@@ -19,14 +25,49 @@ from fsw.core.transport import Transport, TransportError
 NodeMain = Callable[[Transport, asyncio.Event], Awaitable[int]]
 
 
-def setup_logging(name: str, run_dir: Path | None, level: int = logging.INFO) -> None:
-    """Log to stderr and, with a run folder, to <run_dir>/logs/<name>.log."""
+_running_node = contextvars.ContextVar("running_node", default="")
+
+
+@contextmanager
+def logging_as(node: str):
+    """Records logged inside the block are `node`'s (and go to its own log file too)."""
+    token = _running_node.set(node)
+    try:
+        yield
+    finally:
+        _running_node.reset(token)
+
+
+class _NodeFilter(logging.Filter):
+    """Stamps each record with the node whose code runs; with `only`, keeps only that node's."""
+
+    def __init__(self, only: str | None = None):
+        super().__init__()
+        self.only = only
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        record.node = _running_node.get() or "-"
+        return self.only is None or record.node == self.only
+
+
+def setup_logging(name: str, run_dir: Path | None, level: int = logging.INFO, nodes: list[str] = ()) -> None:
+    """Log to stderr and, with a run folder, to <run_dir>/logs/<name>.log; each of `nodes` (the
+    Cobots of a host) also to <run_dir>/logs/<node>.log, with the records logged as that node."""
     handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
+    only: list[str | None] = [None]
     if run_dir is not None:
         (run_dir / "logs").mkdir(parents=True, exist_ok=True)
         handlers.append(logging.FileHandler(run_dir / "logs" / f"{name}.log"))
-    logging.basicConfig(level=level, format=f"%(asctime)s {name} %(name)s %(levelname)s %(message)s",
-                        handlers=handlers, force=True)
+        only.append(None)
+        for node in nodes:
+            handlers.append(logging.FileHandler(run_dir / "logs" / f"{node}.log"))
+            only.append(node)
+    node_field = " %(node)s" if nodes else ""
+    formatter = logging.Formatter(f"%(asctime)s {name}{node_field} %(name)s %(levelname)s %(message)s")
+    for handler, node in zip(handlers, only):
+        handler.addFilter(_NodeFilter(node))
+        handler.setFormatter(formatter)
+    logging.basicConfig(level=level, handlers=handlers, force=True)
 
 
 async def _serve(main: NodeMain, endpoint: str, router: bool) -> int:
@@ -42,6 +83,25 @@ async def _serve(main: NodeMain, endpoint: str, router: bool) -> int:
         return 3
     try:
         return await main(transport, stop)
+    finally:
+        transport.close()
+
+
+def run_stepping_node(main: Callable[[Transport, threading.Event], int], endpoint: str) -> int:
+    """Run a node whose loop is the lockstep step, in this thread without asyncio (the sim and
+    the Cobot hosts: see `transport.Inbox` for why). SIGINT and SIGTERM set `stop`; the node's
+    loop must look at it at least every half second."""
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    transport = Transport(endpoint)
+    try:
+        transport.open()
+    except TransportError as exc:
+        logging.getLogger("runtime").error("%s", exc)
+        return 3
+    try:
+        return main(transport, stop)
     finally:
         transport.close()
 

@@ -4,7 +4,8 @@ Every process talks to the launcher's Zenoh router through one `Transport`. Zeno
 samples on its own threads; the callbacks here do nothing but hand the key and the bytes to the
 asyncio loop (`call_soon_threadsafe`), because one slow callback would delay every other
 subscriber of the session, or, for data the loop reads once per step anyway, append them to an
-`Inbox` without waking the loop. Everything declared is remembered and undeclared by `close()`, which
+`Inbox` without waking the loop (a process whose loop is the lockstep step waits on such an inbox
+with a `threading.Event` instead of an asyncio loop). Everything declared is remembered and undeclared by `close()`, which
 every process calls on every exit path: a session with live callback subscribers hangs at exit.
 """
 
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import threading
 from collections import deque
 from typing import Callable
 
@@ -52,22 +54,66 @@ class Publisher:
         self._publisher.put(payload)
 
 
+class Presence:
+    """A declared liveliness token; `withdraw` makes it vanish (a node stopped, its process runs on)."""
+
+    def __init__(self, transport: "Transport", token):
+        self._transport = transport
+        self._token = token
+
+    def withdraw(self) -> None:
+        self._transport._undeclare(self._token)
+
+
 class Inbox:
-    """The payloads of some subscriptions in arrival order, kept until the loop drains them.
+    """The samples of some subscriptions in arrival order, kept until their reader drains them:
+    payloads, or with `keyed` (key, payload) pairs, or presence changes as (key, alive).
 
-    For traffic read once per step (the radio): storing a sample is all its arrival needs, and
-    waking the asyncio loop for each of hundreds per second costs more than handling them. A
-    deque's append and popleft are atomic, so the Zenoh threads and the loop need no lock."""
+    For traffic read once per step (the radio, the lockstep): storing a sample is all its arrival
+    needs, and waking an asyncio loop for each costs more than handling it. A reader that waits
+    for traffic passes `wake`, a `threading.Event` set on every arrival (a thread woken by an
+    Event answers in about half the time an asyncio loop woken through its self-pipe takes:
+    0.52 against 1.2 ms for a round trip through the router). A deque's append and popleft are
+    atomic, so the Zenoh threads and the reader need no lock."""
 
-    def __init__(self) -> None:
-        self._payloads: deque[bytes] = deque()
+    def __init__(self, *, keyed: bool = False, wake: threading.Event | None = None) -> None:
+        self._items: deque = deque()
+        self._keyed = keyed
+        self._wake = wake
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
-        self._payloads.append(sample.payload.to_bytes())
+        payload = sample.payload.to_bytes()
+        self._items.append((str(sample.key_expr), payload) if self._keyed else payload)
+        if self._wake is not None:
+            self._wake.set()
 
-    def drain(self) -> list[bytes]:
-        payloads = self._payloads
-        return [payloads.popleft() for _ in range(len(payloads))]
+    def _on_presence(self, sample: zenoh.Sample) -> None:
+        self._items.append((str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT))
+        if self._wake is not None:
+            self._wake.set()
+
+    def drain(self) -> list:
+        items = self._items
+        return [items.popleft() for _ in range(len(items))]
+
+
+class Latest:
+    """The newest payload on a key, a one-slot mailbox: a reader that falls behind skips to the
+    newest instead of queueing. Sets `wake` on every arrival."""
+
+    def __init__(self, wake: threading.Event) -> None:
+        self._slot: deque[bytes] = deque(maxlen=1)
+        self._wake = wake
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        self._slot.append(sample.payload.to_bytes())
+        self._wake.set()
+
+    def take(self) -> bytes | None:
+        try:
+            return self._slot.popleft()
+        except IndexError:
+            return None
 
 
 class Transport:
@@ -81,7 +127,9 @@ class Transport:
         self._loop: asyncio.AbstractEventLoop | None = None
 
     def open(self, loop: asyncio.AbstractEventLoop | None = None) -> "Transport":
-        self._loop = loop or asyncio.get_event_loop()
+        """Open the session; `loop` is the asyncio loop of `subscribe` and `watch_presence` (a
+        process without one uses inboxes only)."""
+        self._loop = loop
         mode = "router" if self.router else "client"
         try:
             self._session = zenoh.open(_config(mode, self.endpoint))
@@ -95,11 +143,11 @@ class Transport:
             raise TransportError("transport is not open")
         return self._session
 
-    def publisher(self, key: str) -> Publisher:
-        """Declare a publisher. Not express: Zenoh's batching still sends at once on an idle link,
-        and it packs bursts (the sim's sensor frames of a step, a node's radio packets) into one
-        write; express publishers cost three times the CPU at 16 Cobots (`bench/lockstep_rtf.py`)."""
-        pub = self.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
+    def publisher(self, key: str, *, express: bool = False) -> Publisher:
+        """Declare a publisher. By default not express: Zenoh's batching packs bursts (a node's
+        radio packets, statuses) into one write. `express` for the lockstep messages, one per
+        host and step, on the critical path of every step: a batched put may wait for company."""
+        pub = self.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK, express=express)
         self._declared.append(pub)
         return Publisher(pub)
 
@@ -119,18 +167,40 @@ class Transport:
 
         self._declared.append(self.session.declare_subscriber(key, on_sample))
 
-    def inbox(self, *keys: str) -> Inbox:
-        """An `Inbox` of the samples other sessions put on `keys` (this session's own puts left out)."""
-        inbox = Inbox()
+    def inbox(self, *keys: str, into: Inbox | None = None, remote_only: bool = True) -> Inbox:
+        """An `Inbox` (a new one, or `into`) of the samples put on `keys`; with `remote_only`
+        (the default) this session's own puts are left out."""
+        inbox = into if into is not None else Inbox()
+        origin = zenoh.Locality.REMOTE if remote_only else zenoh.Locality.ANY
         for key in keys:
-            self._declared.append(
-                self.session.declare_subscriber(key, inbox._on_sample, allowed_origin=zenoh.Locality.REMOTE)
-            )
+            self._declared.append(self.session.declare_subscriber(key, inbox._on_sample, allowed_origin=origin))
         return inbox
 
-    def declare_presence(self, key: str) -> None:
-        """Declare a liveliness token: the process is present while the session lives."""
-        self._declared.append(self.session.liveliness().declare_token(key))
+    def latest(self, key: str, wake: threading.Event) -> Latest:
+        """A `Latest` mailbox of the samples on `key`."""
+        latest = Latest(wake)
+        self._declared.append(self.session.declare_subscriber(key, latest._on_sample))
+        return latest
+
+    def presence_inbox(self, key: str, inbox: Inbox) -> Inbox:
+        """Presence changes of the tokens matching `key` into `inbox` as (key, alive), those that
+        already exist included."""
+        self._declared.append(self.session.liveliness().declare_subscriber(key, inbox._on_presence, history=True))
+        return inbox
+
+    def declare_presence(self, key: str) -> "Presence":
+        """Declare a liveliness token: present while the session lives, or until withdrawn."""
+        token = self.session.liveliness().declare_token(key)
+        self._declared.append(token)
+        return Presence(self, token)
+
+    def _undeclare(self, entity) -> None:
+        if entity in self._declared:
+            self._declared.remove(entity)
+            try:
+                entity.undeclare()
+            except zenoh.ZError:
+                pass
 
     def watch_presence(self, key: str, handler: PresenceHandler) -> None:
         """Call `handler(key, alive)` in the loop when a token matching `key` appears or vanishes

@@ -15,7 +15,7 @@ from fsw.core.faults import encode_table
 from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, Keys
 from fsw.core.mavlink import RESULT_UNSUPPORTED, Codec, DatagramParser, MAVLinkMessage, frame_target, mav
 from fsw.core.node_status import encode_status
-from fsw.core.radio_port import RadioPort
+from fsw.core.radio_port import Air, RadioPort
 from fsw.core.transport import Transport
 from fsw.homebase.gateway import Gateway
 
@@ -35,7 +35,8 @@ class HomebaseNode:
         self.clock_parser = DatagramParser()
         self.radio_parser = DatagramParser()
         self.gateway = Gateway(instances, self._to_swarm, self._on_local, port_offset=port_offset)
-        self.radio = RadioPort(HOMEBASE_NODE, HOMEBASE_SYSID, seed=HOMEBASE_SYSID)
+        self.air = Air()
+        self.radio = RadioPort(HOMEBASE_NODE, HOMEBASE_SYSID, HOMEBASE_SYSID, self.air)
         self.time_usec = 0
         self.radio_queue_full = 0
         self._next_heartbeat = 0
@@ -85,13 +86,13 @@ class HomebaseNode:
             self.gateway.to_gcs(self.codec.encode(hb))
         if self.time_usec >= self._next_status:
             self._next_status = self.time_usec + STATUS_US
-            dropped = self.gateway.dropped + self.clock_parser.dropped + self.radio_parser.dropped
+            dropped = self.gateway.dropped + self.clock_parser.dropped + self.radio_parser.dropped + self.air.dropped
             self.status.put(encode_status(self.codec, self.time_usec, mav.SS_NODE_KIND_HOMEBASE, dropped=dropped)
                             + self.radio.stats_frames(self.codec))
 
     async def run(self, stop: asyncio.Event) -> int:
         t = self.transport
-        self.radio.open(t, self.keys)
+        self.air.open(t, self.keys)
         self.status = t.publisher(self.keys.status(HOMEBASE_NODE))
         self.faults = t.publisher(self.keys.ctl_faults)
         try:

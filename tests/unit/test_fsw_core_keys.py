@@ -3,7 +3,7 @@
 import pytest
 
 from fsw.core.keys import (
-    DEFAULT_SWARM, HOMEBASE_NODE, HOMEBASE_SYSID, SIM_NODE, Keys, cobot_node, radio_node_name, sysid_of_cobot_node,
+    DEFAULT_SWARM, HOMEBASE_NODE, HOMEBASE_SYSID, SIM_NODE, Keys, cobot_node, host_name, radio_node_name, sysid_of_cobot_node,
 )
 
 
@@ -12,7 +12,8 @@ def test_default_swarm_layout():
     assert k.swarm == DEFAULT_SWARM == "titan"
     assert k.root == "ss/titan"
     assert k.alive("cobot-1") == "ss/titan/alive/cobot-1"
-    assert k.hil_sensor(3) == "ss/titan/hil/3/sensor"
+    assert k.hosted("host-1", "cobot-2") == "ss/titan/hosted/host-1/cobot-2"
+    assert k.hil_sensor("host-3") == "ss/titan/hil/host-3/sensor"
     assert k.hil_actuator("*") == "ss/titan/hil/*/actuator"
     assert k.radio("homebase") == "ss/titan/radio/homebase"
     assert k.radio_to("cobot-2", "homebase") == "ss/titan/radio/cobot-2/homebase"
@@ -36,9 +37,13 @@ def test_invalid_swarm_names(bad):
 def test_parsers_invert_builders():
     k = Keys("s1")
     for sysid in (1, 7, 250):
-        assert k.sysid_of_hil(k.hil_sensor(sysid)) == sysid
-        assert k.sysid_of_hil(k.hil_actuator(sysid)) == sysid
+        host = host_name([sysid, sysid + 3])
+        assert host == f"host-{sysid}"
+        assert k.host_of(k.hil_sensor(host)) == host
+        assert k.host_of(k.hil_actuator(host)) == host
         node = cobot_node(sysid)
+        assert k.host_of(k.hosted(host, node)) == host
+        assert k.node_of(k.hosted(host, node)) == node
         assert k.node_of(k.alive(node)) == node
         assert k.node_of(k.radio(node)) == node
         assert sysid_of_cobot_node(node) == sysid

@@ -6,8 +6,8 @@ import struct
 import pytest
 
 from fsw.core.mavlink import (
-    Codec, DatagramParser, frame_target, mav, param_value_from_wire, param_value_to_wire,
-    px4_custom_mode, px4_mode_parts,
+    Codec, DatagramParser, WireFormat, frame_target, mav, param_value_from_wire, param_value_to_wire,
+    px4_custom_mode, px4_mode_parts, split_frames,
 )
 from fsw.cobot.topics import NavState
 
@@ -199,3 +199,53 @@ def test_custom_mode_fits_heartbeat_field(codec):
     frame = codec.encode(codec.mav.heartbeat_encode(2, 12, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, word, 4))
     msg = DatagramParser().parse(frame)[0]
     assert px4_mode_parts(msg.custom_mode) == (4, 6)
+
+
+def _varied_messages(codec):
+    """Messages with arrays, strings, extensions and trailing zeros that MAVLink 2 cuts off."""
+    m = codec.mav
+    return [m.heartbeat_encode(2, 12, 81, 65536, 4), m.statustext_encode(4, b"hello there", 3, 1),
+            m.param_value_encode(b"MPC_XY_P", 0.95, 9, 200, 13), m.hil_actuator_controls_encode(123, [0.1] * 16, 128, 1),
+            m.battery_status_encode(0, 0, 1, 2500, [12000] + [65535] * 9, 300, -1, -1, 80),
+            m.command_long_encode(1, 1, 400, 0, 1, 21196, 0, 0, 0, 0, 0), m.param_set_encode(1, 1, b"SYS_FAILURE_EN", 1.0, 6),
+            m.mission_item_int_encode(1, 1, 3, 6, 16, 0, 1, 0, 0, 0, float("nan"), -144987654, -400012345, 12.5, 0),
+            m.hil_state_quaternion_encode(5, [1, 0, 0, 0], 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0)]
+
+
+def test_parser_gives_what_the_dialects_own_parser_gives():
+    codec = Codec(7, 1)
+    data = codec.encode_all(_varied_messages(codec))
+    reference = mav.MAVLink(None, 0, 0)
+    expected = reference.parse_buffer(data)
+    got = DatagramParser().parse(data)
+    assert [m.get_type() for m in got] == [m.get_type() for m in expected]
+    for a, b in zip(got, expected):
+        assert str(a.to_dict()) == str(b.to_dict())  # str: NaN equals NaN
+        assert (a.get_msgbuf(), a.get_payload(), a.get_crc()) == (b.get_msgbuf(), b.get_payload(), b.get_crc())
+        assert (a.get_srcSystem(), a.get_srcComponent(), a.get_seq()) == (b.get_srcSystem(), b.get_srcComponent(), b.get_seq())
+
+
+def test_wire_frame_is_the_same_bytes_as_a_message_frame():
+    """`Codec.frame` (the lockstep's hot path) writes exactly what `Codec.encode` writes."""
+    a, b = Codec(9, 3), Codec(9, 3)
+    for msg in _varied_messages(a):
+        fields = {name: getattr(msg, name) for name in msg.get_fieldnames()}
+        fmt = WireFormat(type(msg))
+        assert b.frame(fmt, **fields) == a.encode(msg), msg.get_type()
+
+
+def test_wire_values_of_a_cut_payload():
+    codec = Codec(9, 3)
+    fmt = WireFormat(mav.MAVLink_hil_actuator_controls_message)
+    frames, bad, end = split_frames(codec.frame(fmt, time_usec=77, controls=[0.5] + [0.0] * 15))
+    assert (len(frames), bad) == (1, 0) and len(frames[0].payload) < fmt.size  # zeros cut on the wire
+    values = fmt.values(frames[0].payload)
+    assert values[fmt.at["time_usec"]] == 77 and values[fmt.at["controls"]] == 0.5 and values[fmt.at["mode"]] == 0
+
+
+def test_split_stops_at_what_is_not_an_unsigned_v2_frame(codec):
+    frame = codec.encode(codec.mav.heartbeat_encode(2, 12, 0, 0, 0))
+    frames, bad, end = split_frames(frame + b"\xfe\x09junk" + frame)
+    assert (len(frames), bad, end) == (1, 0, len(frame))
+    frames, bad, end = split_frames(frame[:-1])
+    assert (frames, bad, end) == ([], 0, 0)

@@ -6,8 +6,8 @@ import pytest
 from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.rotation import q_from_euler
 from hil.contract import (
-    G_EARTH, NUM_CONTROLS, BatteryReading, ImuSample, NavFix, SensorStep, TruthState, decode_actuators,
-    decode_step, encode_actuators, encode_step,
+    G_EARTH, NUM_CONTROLS, BatteryReading, ImuSample, NavFix, SensorStep, TruthState, BatchError,
+    actuator_answers, decode_batch, decode_step, encode_actuators, encode_batch, encode_step,
 )
 
 
@@ -25,7 +25,7 @@ def roundtrip(step):
     parser = DatagramParser()
     msgs = parser.parse(data)
     assert parser.dropped == 0
-    return msgs, decode_step(msgs)
+    return msgs, decode_step(data)
 
 
 def f32(x):
@@ -96,12 +96,19 @@ def test_gps_course_over_ground():
 def test_decode_needs_sensor_and_truth_with_same_time():
     codec = Codec(250, 0)
     parser = DatagramParser()
-    msgs = parser.parse(encode_step(codec, make_step(fix=False, battery=False)))
-    assert decode_step(msgs[:1]) is None
-    assert decode_step(msgs[1:]) is None
-    assert decode_step([]) is None
-    other = parser.parse(encode_step(codec, make_step(fix=False, battery=False, t=1)))
-    assert decode_step([msgs[0], other[1]]) is None
+    sensor, truth = (bytes(m.get_msgbuf()) for m in parser.parse(encode_step(codec, make_step(fix=False, battery=False))))
+    assert decode_step(sensor + truth) is not None
+    assert decode_step(sensor) is None
+    assert decode_step(truth) is None
+    assert decode_step(b"") is None
+    _, other_truth = (bytes(m.get_msgbuf()) for m in parser.parse(encode_step(codec, make_step(fix=False, battery=False, t=1))))
+    assert decode_step(sensor + other_truth) is None
+
+
+def test_decode_skips_a_frame_with_a_bad_crc():
+    data = bytearray(encode_step(Codec(250, 0), make_step(fix=False, battery=False)))
+    data[-1] ^= 0xFF  # the ground truth's CRC
+    assert decode_step(bytes(data)) is None
 
 
 def test_sensor_fields_updated_flags():
@@ -116,8 +123,9 @@ def test_actuators_roundtrip(armed):
     codec = Codec(3, 1)
     controls = [0.1, 0.25, 0.5, 0.999]
     data = encode_actuators(codec, 987_654_321, controls, armed)
-    t, back, armed_back = decode_actuators(DatagramParser().parse(data))
-    assert t == 987_654_321
+    ((sysid, t, back, armed_back),), dropped = actuator_answers(data)
+    assert dropped == 0
+    assert (sysid, t) == (3, 987_654_321)
     assert armed_back is armed
     assert len(back) == NUM_CONTROLS
     assert back[:4] == f32(controls)
@@ -130,8 +138,45 @@ def test_actuators_lockstep_flag():
     assert msg.flags & mav.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 
 
-def test_decode_actuators_none_without_message():
-    codec = Codec(3, 1)
-    hb = DatagramParser().parse(codec.encode(codec.mav.heartbeat_encode(2, 12, 0, 0, 0)))
-    assert decode_actuators(hb) is None
-    assert decode_actuators([]) is None
+def test_host_answer_is_each_cobots_frame_by_its_system_id():
+    """A host's answer concatenates its Cobots' frames; other messages in it are not answers."""
+    codecs = {sysid: Codec(sysid, 1) for sysid in (4, 5, 9)}
+    hb = codecs[5].encode(codecs[5].mav.heartbeat_encode(2, 12, 0, 0, 0))
+    data = b"".join(encode_actuators(codecs[s], 40_000, [0.1 * s], s == 5) for s in (4, 5, 9)) + hb
+    answers, dropped = actuator_answers(data)
+    assert [(s, t, armed) for s, t, _, armed in answers] == [(4, 40_000, False), (5, 40_000, True), (9, 40_000, False)]
+    assert [c[0] for *_, c, _ in answers] == f32([0.4, 0.5, 0.9])
+    assert dropped == 0
+    assert actuator_answers(b"") == ([], 0)
+
+
+def test_host_answer_drops_and_counts_bad_frames():
+    codec = Codec(4, 1)
+    good = encode_actuators(codec, 8, [0.2], False)
+    bad = bytearray(encode_actuators(codec, 8, [0.3], False))
+    bad[12] ^= 0x01
+    answers, dropped = actuator_answers(bytes(bad) + good + b"\x01\x02garbage")
+    assert [(s, t) for s, t, *_ in answers] == [(4, 8)]
+    assert dropped == 2  # the bad CRC, and the garbage after the frames
+
+
+def test_sensor_batch_carries_each_datagram_unchanged():
+    codec = Codec(250, 0)
+    steps = [(1, encode_step(codec, make_step())), (2, encode_step(codec, make_step(fix=False, battery=False))),
+             (200, b"")]
+    batch = encode_batch(steps)
+    assert decode_batch(batch) == steps
+    assert decode_batch(b"") == []
+    assert decode_step(decode_batch(batch)[1][1]).fix is None
+
+
+@pytest.mark.parametrize("cut", [1, 2, 10, 21])
+def test_cut_sensor_batch_is_refused(cut):
+    batch = encode_batch([(1, b"x" * 20), (2, b"y" * 20)])
+    with pytest.raises(BatchError, match="offset"):
+        decode_batch(batch[:-cut])
+
+
+def test_overrunning_sensor_batch_is_refused():
+    with pytest.raises(BatchError, match="claims 500 bytes"):
+        decode_batch(bytes([7, 0xF4, 0x01]) + b"z" * 10)

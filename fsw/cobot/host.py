@@ -1,0 +1,156 @@
+"""A Cobot host: one process running one or more Cobots, each isolated as a process would make it.
+
+`CobotHost` is the logic: it takes one batched sensor message per step (every hosted Cobot's HIL
+datagram, `hil.contract.decode_batch`), steps each Cobot, and answers with one message of their
+HIL_ACTUATOR_CONTROLS frames; then it runs the work the simulator need not wait for (radio,
+telemetry, logs). An exception in one Cobot stops that Cobot alone: it is closed, left out of
+every later step, and reported through `on_failure`; the others go on. `run_host` is the thin
+Zenoh wrapper: per Cobot a presence token `alive/cobot-K` (supervisors) and `hosted/<host>/cobot-K`
+(the simulator's lockstep roster), one subscription `hil/<host>/sensor` kept in a one-slot
+mailbox (a host that falls behind skips to the newest step), one publisher `hil/<host>/actuator`.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from pathlib import Path
+from typing import Callable
+
+from fsw.core.keys import Keys, cobot_node, host_name
+from fsw.core.params import ParamStore
+from fsw.core.radio_port import Air
+from fsw.core.runtime import logging_as
+from fsw.core.transport import Transport
+from fsw.cobot.node import CobotNode
+from fsw.cobot.params import ALL
+from hil.contract import BatchError, decode_batch
+
+log = logging.getLogger("host")
+
+STOP_POLL_S = 0.2  # how often a host with no step to run looks at its stop flag
+
+
+def cobot_params(sysid: int, run_dir: Path | None) -> ParamStore:
+    """A Cobot's own parameters, persisted in <run_dir>/state/cobot-K.params.json."""
+    path = None
+    if run_dir is not None:
+        state_dir = run_dir / "state"
+        state_dir.mkdir(parents=True, exist_ok=True)
+        path = state_dir / f"{cobot_node(sysid)}.params.json"
+    params = ParamStore(ALL, path)
+    if params["MAV_SYS_ID"] != sysid:
+        params.set("MAV_SYS_ID", sysid)
+    return params
+
+
+class CobotHost:
+    def __init__(self, sysids: list[int], run_dir: Path | None = None,
+                 make_cobot: Callable[[int, ParamStore, Air, Path | None], CobotNode] = CobotNode):
+        if not sysids or len(set(sysids)) != len(sysids):
+            raise ValueError(f"a host needs distinct system ids, got {sysids}")
+        self.name = host_name(sysids)
+        self.air = Air()
+        self.cobots: dict[int, CobotNode] = {}
+        self.failed: dict[int, str] = {}  # system id -> what stopped it
+        self.on_failure: Callable[[int], None] = lambda sysid: None
+        self.bad_batches = 0
+        self.strays = 0  # batch entries for a Cobot not (or no longer) hosted here
+        self._stepped: list[CobotNode] = []
+        for sysid in sysids:
+            with logging_as(cobot_node(sysid)):
+                self.cobots[sysid] = make_cobot(sysid, cobot_params(sysid, run_dir), self.air, run_dir)
+
+    def step(self, payload: bytes) -> bytes:
+        """One batched sensor message in, the batched actuator answer out (b"" if none)."""
+        try:
+            entries = decode_batch(payload)
+        except BatchError as exc:
+            self.bad_batches += 1
+            log.warning("sensor batch dropped: %s", exc)
+            return b""
+        answers, stepped = [], self._stepped
+        stepped.clear()
+        for sysid, datagram in entries:
+            cobot = self.cobots.get(sysid)
+            if cobot is None:
+                self.strays += 1
+                continue
+            with logging_as(cobot.node):
+                try:
+                    frame = cobot.step(datagram)
+                except Exception as exc:
+                    self._fail(cobot, exc)
+                    continue
+            if frame is not None:
+                answers.append(frame)
+                stepped.append(cobot)
+        return b"".join(answers)
+
+    def after_step(self) -> list[tuple[CobotNode, bytes]]:
+        """The rest of the step for each Cobot that stepped; the (Cobot, status frames) due."""
+        statuses = []
+        for cobot in self._stepped:
+            with logging_as(cobot.node):
+                try:
+                    status = cobot.after_step()
+                except Exception as exc:
+                    self._fail(cobot, exc)
+                    continue
+            if status is not None:
+                statuses.append((cobot, status))
+        return statuses
+
+    def _fail(self, cobot: CobotNode, exc: Exception) -> None:
+        log.error("%s stopped by an error in its flight software; the host's other Cobots go on",
+                  cobot.node, exc_info=exc)
+        del self.cobots[cobot.sysid]
+        self.failed[cobot.sysid] = f"{type(exc).__name__}: {exc}"
+        try:
+            cobot.close()
+        except Exception:
+            log.exception("%s: error while closing", cobot.node)
+        self.on_failure(cobot.sysid)
+
+    def close(self) -> None:
+        for cobot in list(self.cobots.values()):
+            with logging_as(cobot.node):
+                cobot.close()
+
+
+def run_host(host: CobotHost, transport: Transport, keys: Keys, stop: threading.Event) -> int:
+    """Serve the host on Zenoh until `stop`; exit status 1 if every Cobot of it failed."""
+    t = transport
+    host.air.open(t, keys)
+    actuator = t.publisher(keys.hil_actuator(host.name), express=True)
+    status = {sysid: t.publisher(keys.status(cobot.node)) for sysid, cobot in host.cobots.items()}
+    presence = {sysid: (t.declare_presence(keys.alive(cobot.node)), t.declare_presence(keys.hosted(host.name, cobot.node)))
+                for sysid, cobot in host.cobots.items()}
+
+    def withdraw(sysid: int) -> None:
+        for token in presence.pop(sysid):
+            token.withdraw()
+
+    host.on_failure = withdraw
+    wake = threading.Event()
+    sensors = t.latest(keys.hil_sensor(host.name), wake)
+    log.info("%s up with %s, waiting for the simulator", host.name, ", ".join(c.node for c in host.cobots.values()))
+    try:
+        while not stop.is_set() and host.cobots:
+            if not wake.wait(STOP_POLL_S):
+                continue
+            wake.clear()
+            payload = sensors.take()
+            if payload is None:
+                continue
+            answer = host.step(payload)
+            if answer:
+                actuator.put(answer)
+            for cobot, frames in host.after_step():
+                status[cobot.sysid].put(frames)
+    finally:
+        host.close()
+    if not host.cobots:
+        log.error("%s: every Cobot stopped (%s)", host.name, "; ".join(f"cobot-{k}: {why}" for k, why in host.failed.items()))
+        return 1
+    return 0
