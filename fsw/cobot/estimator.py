@@ -126,9 +126,12 @@ class SensorMonitor:
         self.clock = clock
         prev, prev2 = self.prev, self.prev2
         self.repeats = self.repeats + 1 if value == prev else 0
-        ok = (_bounded(value, limit)
-              and (prev is None or _within(value, prev, jump + slew * max(t - self.prev_t, 0) * 1e-6))
-              and (prev2 is None or _within(value, prev2, jump + slew * max(t - self.prev2_t, 0) * 1e-6)))
+        if prev is None:
+            ok = _bounded(value, limit)
+        else:
+            near = jump + slew * max(t - self.prev_t, 0) * 1e-6
+            far = jump + slew * max(t - self.prev2_t, 0) * 1e-6 if prev2 is not None else math.inf
+            ok = _consistent(value, prev, prev2 or prev, limit, near, far)
         self.prev2, self.prev2_t = prev, self.prev_t
         self.prev, self.prev_t = value, t
         if self.repeats >= self.stuck_samples:
@@ -159,9 +162,11 @@ def _bounded(v: tuple, limit: float) -> bool:
     return True
 
 
-def _within(a: tuple, b: tuple, limit: float) -> bool:
-    for x, y in zip(a, b):
-        if not abs(x - y) <= limit:
+def _consistent(v: tuple, prev: tuple, prev2: tuple, limit: float, near: float, far: float) -> bool:
+    """Every component within `limit`, within `near` of the sample before and `far` of the one
+    before that: one pass, as this runs for four sensors at 250 Hz."""
+    for x, p, q in zip(v, prev, prev2):
+        if not (abs(x) <= limit and abs(x - p) <= near and abs(x - q) <= far):  # NaN fails every comparison
             return False
     return True
 
@@ -369,7 +374,7 @@ class Estimator:
         self.fix_mon = SensorMonitor(FIX_TIMEOUT_US, FIX_STUCK)
         self.health = EstimatorHealth()
         self.origin: GeoOrigin | None = None
-        self.truth: VehicleState | None = None  # ground truth in the local frame: tests and plots only
+        self._truth_step: SensorStep | None = None  # ground truth of the last step: tests and plots only
         self.last_time: int | None = None
         self.updates = 0  # the IMU monitors' clock: one sample is expected per step
         self._gyro: Vec = (0.0, 0.0, 0.0)  # the last fused samples
@@ -429,7 +434,7 @@ class Estimator:
         if imu.pressure_alt is not None:
             self._baro(t, imu.pressure_alt)
         self._update_health(t)
-        self._update_truth(step)
+        self._truth_step = step
         return self._state(t)
 
     def _mag_sample(self, mag: Vec, t: int) -> bool:
@@ -531,13 +536,17 @@ class Estimator:
         return VehicleState(t, (pf.pn, pf.pe, pf.pd), (pf.vn, pf.ve, pf.vd), q, rates, q_yaw(q),
                             lat, lon, alt, h.attitude and h.position)
 
-    def _update_truth(self, step: SensorStep) -> None:
-        if self.origin is None:
-            return
+    @property
+    def truth(self) -> VehicleState | None:
+        """The simulator's ground truth of the last step in the estimator's local frame (None before
+        the origin): for tests and plots, worked out only when asked for."""
+        step = self._truth_step
+        if self.origin is None or step is None:
+            return None
         tr = step.truth
         n, e, up = self.origin.to_local(tr.lat_deg, tr.lon_deg, tr.alt_m)
-        self.truth = VehicleState(step.time_usec, (n, e, -up), tr.vel_ned, tr.q, tr.rates, q_yaw(tr.q),
-                                  tr.lat_deg, tr.lon_deg, tr.alt_m, True)
+        return VehicleState(step.time_usec, (n, e, -up), tr.vel_ned, tr.q, tr.rates, q_yaw(tr.q),
+                            tr.lat_deg, tr.lon_deg, tr.alt_m, True)
 
 
 def _accumulate(acc: list, v: Vec) -> None:

@@ -85,6 +85,7 @@ class FailureInjector:
         self.motors = sum(1 for n in params.names() if n.startswith("CA_ROTOR") and n.endswith("_PX"))
         self._failures: dict[tuple[int, int], int] = {}  # (unit, instance) -> failure type
         self._last: dict[tuple[int, int], object] = {}  # last healthy value, what STUCK repeats
+        self._healthy_outputs: list[float] | None = None  # the motor outputs of the last step without failures
         self._samples: dict[tuple[int, int], int] = {}  # samples seen since SLOW began
         self._healthy: SensorStep | None = None  # the last step seen while nothing had failed
 
@@ -153,7 +154,14 @@ class FailureInjector:
         return replace(step, imu=imu, fix=self._sensor(GPS, step.fix), battery=self._sensor(BATTERY, step.battery))
 
     def apply_outputs(self, controls: list[float]) -> list[float]:
-        """The motor outputs as the failed motors take them: off is 0, stuck holds its last output."""
+        """The motor outputs as the failed motors take them: off is 0, stuck holds its last output
+        (the same list while nothing has failed)."""
+        if not self._failures:
+            self._healthy_outputs = controls  # what a motor that sticks next holds
+            return controls
+        if self._healthy_outputs is not None:
+            self._last.update(((MOTOR, i + 1), v) for i, v in enumerate(self._healthy_outputs))
+            self._healthy_outputs = None
         out = list(controls)
         for i, value in enumerate(controls):
             key = (MOTOR, i + 1)

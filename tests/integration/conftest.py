@@ -1,11 +1,10 @@
 """A real swarm for integration tests: `shapeshifter launch` as a user runs it.
 
-One swarm serves the whole session; it runs faster than real time. Cobot 1 flies the MAVSDK
-takeoff and mission tests, cobot 2 offboard, data-link loss, link faults and MAVProxy, cobot 3
-has a nearly empty battery (refused arming, bad input), cobot 4 takes the failure injection and
-the restart; at the end cobots 1, 2, 4 and 5 fly the comm chain into the lava tube. Its teardown
-checks what a user relies on: SIGTERM stops every process within the grace period with exit
-status 0 and leaves no orphan.
+Each test module gets a swarm of its own (so no module depends on what another did to its
+Cobots), started with the module's `SWARM_ARGS` (default: the launcher's hosts), faster than
+real time. Cobot 3 has a nearly empty battery (refused arming, bad input). The teardown checks
+what a user relies on: SIGTERM stops every process within the grace period with exit status 0
+and leaves no orphan.
 """
 
 from __future__ import annotations
@@ -29,14 +28,14 @@ def _children_of(pid: int) -> list[int]:
     return [int(x) for x in out.split()]
 
 
-@pytest.fixture(scope="session")
-def swarm(tmp_path_factory):
+@pytest.fixture(scope="module")
+def swarm(tmp_path_factory, request):
     run_dir = tmp_path_factory.mktemp("swarm")
     out = run_dir / "launcher.out"
     with open(out, "wb") as f:
         proc = subprocess.Popen(
             [sys.executable, "-m", "fsw.cli", "launch", "--cobots", str(COBOTS), "--speed", SPEED, "--run-dir", str(run_dir),
-             "--battery", f"{LOW_BATTERY_SYSID}=0.1", "--no-table"],
+             "--battery", f"{LOW_BATTERY_SYSID}=0.1", "--no-table", *getattr(request.module, "SWARM_ARGS", [])],
             stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     extra: list[subprocess.Popen] = []  # processes a test restarted by hand, outside the launcher
     children: list[int] = []

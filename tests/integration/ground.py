@@ -247,9 +247,11 @@ class Gcs:
 
 
 def pid_of_cobot(children: list[int], sysid: int) -> int:
+    """The process that hosts Cobot `sysid` (alone, or with others)."""
+    from fsw.core.cli_args import sysid_list
     for pid in children:
-        args = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
-        if b"fsw.cobot" in args and args[args.index(b"--sysid") + 1] == str(sysid).encode():
+        args = [a.decode() for a in Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")]
+        if "fsw.cobot" in args and sysid in sysid_list(args[args.index("--sysid") + 1]):
             return pid
     raise AssertionError(f"no process for cobot {sysid}")
 

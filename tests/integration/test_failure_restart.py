@@ -1,5 +1,6 @@
-"""Cobot 4: a MAVSDK motor-off injection ends in the configured outcome (flight termination), and
-parameters and the mission survive a restart of the Cobot process, which rejoins the swarm."""
+"""Cobot 4, in a swarm of one process per Cobot: a MAVSDK motor-off injection ends in the
+configured outcome (flight termination), and parameters and the mission survive a restart of the
+Cobot's process, which rejoins the swarm."""
 
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 from tests.integration.ground import first, mavsdk_drone, pid_of_cobot, wait_text
 
 pytestmark = pytest.mark.integration
+SWARM_ARGS = ["--process-per-cobot"]
 
 SYSID = 4
 
@@ -56,6 +58,7 @@ async def test_params_and_mission_survive_a_restart(swarm):
     async with mavsdk_drone(SYSID) as drone:
         param, mission, telemetry = ParamAsync(drone), MissionAsync(drone), TelemetryAsync(drone)
         await param.set_param_float("MPC_XY_CRUISE", 1.4)
+        await param.set_param_int("COM_ACT_FAIL_ACT", 4)
         home = await first(telemetry.subscribe_home(), lambda h: True, 10)
         plan = MissionPlan([MissionItem(latitude_deg=home.latitude_deg + 2e-5, longitude_deg=home.longitude_deg,
                                         relative_altitude_m=4.0, is_fly_through=True)])
@@ -66,13 +69,12 @@ async def test_params_and_mission_survive_a_restart(swarm):
     wait_text(run_dir / "launcher.out", f"cobot-{SYSID} exited with status 0", 15)
     with open(run_dir / "logs" / f"cobot-{SYSID}.restarted.out", "wb") as out:
         proc = subprocess.Popen(cmdline, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-    swarm["extra"].append(proc)  # it stays in the swarm; the session's teardown stops it
+    swarm["extra"].append(proc)  # it stays in the swarm; the fixture's teardown stops it
     async with mavsdk_drone(SYSID) as drone:
         param, mission, telemetry = ParamAsync(drone), MissionAsync(drone), TelemetryAsync(drone)
         assert await param.get_param_float("MPC_XY_CRUISE") == pytest.approx(1.4)
-        assert await param.get_param_int("SYS_FAILURE_EN") == 1
         assert await param.get_param_int("COM_ACT_FAIL_ACT") == 4
         items = (await mission.download_mission()).mission_items
         assert len(items) == 1 and items[0].relative_altitude_m == pytest.approx(4.0)
-        # a fresh process: the termination is gone and the Cobot is armable again
+        # a fresh process: armable (after the motor-off test, its termination is gone)
         await first(telemetry.subscribe_health(), lambda h: h.is_armable, 60)

@@ -4,7 +4,7 @@ that cobot 5, 150 m in and out of sight of the Home-base, reaches the ground thr
 three; the throughput measured across the chain stays under a link's bandwidth.
 
 It leaves its Cobots landed where they held (cobot 1 in front of the entrance, the others in the
-tube), so it runs after every other test that flies them and before test_supervision.py."""
+tube); the swarm is this module's alone."""
 
 from __future__ import annotations
 

@@ -1,7 +1,6 @@
-"""Supervision of a running swarm: a silent Cobot leaves the lockstep barrier with its motors cut
-and rejoins when it answers again; a Cobot that dies is reported and the rest keep running.
-
-Runs last among the integration tests (it kills cobot 3 of the shared swarm)."""
+"""Supervision of a running swarm of one process per Cobot: a silent Cobot leaves the lockstep
+barrier with its motors cut and rejoins when it answers again; a Cobot that dies is reported and
+the rest keep running."""
 
 from __future__ import annotations
 
@@ -14,6 +13,7 @@ import pytest
 from tests.integration.ground import node_status, pid_of_cobot, wait_text
 
 pytestmark = pytest.mark.integration
+SWARM_ARGS = ["--process-per-cobot"]
 
 
 async def test_silent_cobot_leaves_and_rejoins_the_barrier(swarm):

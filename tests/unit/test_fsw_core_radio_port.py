@@ -1,0 +1,89 @@
+"""The radios of one process: neighbours in the process hear each other through the same mesh
+layer as across processes (links, faults), floods reach every other node, unicast only its hop."""
+
+from fsw.core.faults import BLACKOUT, Fault, FaultTable, encode_table
+from fsw.core.mavlink import Codec
+from fsw.core.radio import BROADCAST, HEADER
+from fsw.core.radio_port import Air, RadioPort
+from tests.unit.test_fsw_core_radio import data, entry
+
+STEP_US = 4000
+
+
+def ports(*nodes):
+    air = Air()
+    return air, {n: RadioPort(f"cobot-{n}", n, n, air) for n in nodes}
+
+
+def with_links(ports_by_node, *entries, now=0):
+    for port in ports_by_node.values():
+        port.links.update(entries, now)
+
+
+def test_a_flood_reaches_every_other_node_of_the_process_and_unicast_only_its_hop():
+    air, p = ports(1, 2, 3)
+    air.transmit(p[1], data(tx=1, dst=BROADCAST, next_hop=BROADCAST))
+    assert (len(p[1].heard), len(p[2].heard), len(p[3].heard)) == (0, 1, 1)
+    air.transmit(p[1], data(tx=1, dst=3, next_hop=3, seq=1))
+    assert (len(p[2].heard), len(p[3].heard)) == (1, 2)
+    air.transmit(p[1], data(tx=1, dst=9, next_hop=9, seq=2))  # a node of another process: not here
+    assert (len(p[1].heard), len(p[2].heard), len(p[3].heard)) == (0, 1, 2)
+
+
+def test_neighbours_in_a_process_talk_through_the_mesh_layer():
+    air, p = ports(1, 2)
+    with_links(p, entry(1, 2))
+    now = 0
+    for k in range(400):  # beacons find the route; frames then go unicast
+        now = k * STEP_US
+        for port in p.values():
+            port.poll(now)
+    assert p[1].send(b"frames for two", 2)
+    got = []
+    for k in range(400, 410):
+        got += p[2].poll(k * STEP_US)
+        p[1].poll(k * STEP_US)
+        got += p[2].poll(k * STEP_US)
+    assert got == [b"frames for two"]
+    assert p[1].mesh.router.next_hop(2) == 2
+
+
+def test_the_channel_applies_to_neighbours_in_a_process_too():
+    """No entry in the propagation table, no hearing: a local neighbour is no exception."""
+    air, p = ports(1, 2)
+    with_links(p, entry(1, 3))
+    p[1].send(b"x", BROADCAST)
+    delivered = []
+    for k in range(50):
+        for port in p.values():
+            delivered += port.poll(k * STEP_US)
+    assert delivered == []
+    assert p[2].mesh.book.peer(1).lost > 0
+
+
+def test_a_fault_table_reaches_every_node_and_cuts_them():
+    air, p = ports(1, 2)
+    with_links(p, entry(1, 2))
+    table = FaultTable()
+    table.add(Fault(BLACKOUT, 2))
+    air._fault_tables._items.append(encode_table(Codec(200, 191), table))
+    p[1].poll(0)
+    assert all(port.faults.effect(1, 2, 0).cut for port in p.values())
+    assert [f.kind for _, f in p[2].fault_table] == [BLACKOUT]
+
+
+def test_what_arrives_from_other_processes_is_handed_to_its_nodes_and_bad_packets_counted():
+    air, p = ports(1, 2)
+    air._remote._items.extend([data(tx=7, dst=BROADCAST, next_hop=BROADCAST), data(tx=7, dst=2, next_hop=2, seq=1),
+                               data(tx=7, dst=5, next_hop=5, seq=2), b"\xa1\x01"])
+    air.pump()
+    assert (len(p[1].heard), len(p[2].heard)) == (1, 2)
+    assert air.malformed == 1 and air.dropped == 1
+    assert len(b"\xa1\x01") < HEADER.size
+
+
+def test_a_stopped_node_hears_nothing_more():
+    air, p = ports(1, 2)
+    p[2].close()
+    air.transmit(p[1], data(tx=1, dst=BROADCAST, next_hop=BROADCAST))
+    assert p[2].heard == []
