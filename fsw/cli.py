@@ -44,7 +44,13 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--duration", type=positive_float, default=None, help="stop cleanly after this many simulation seconds (exit status 0)")
     launch.add_argument("--run-dir", default=None, help="folder for logs and state (default: a new folder under runs/)")
     launch.add_argument("--swarm", default=DEFAULT_SWARM, help="swarm name, the Zenoh key prefix ss/<swarm> (default %(default)s)")
-    launch.add_argument("--router", default=DEFAULT_ENDPOINT, help="Zenoh endpoint the router listens on (default %(default)s)")
+    launch.add_argument("--router", default=None, help=f"Zenoh endpoint the router listens on (default {DEFAULT_ENDPOINT}; "
+                        "tcp/0.0.0.0:7447 lets other machines --join)")
+    launch.add_argument("--join", default=None, metavar="ENDPOINT",
+                        help="join the running swarm whose router is ENDPOINT (say tcp/ADDR:7447) with Cobot hosts only: "
+                             "its simulator, homebase and router fly them, and its ground-control ports reach them")
+    launch.add_argument("--first-sysid", type=_cobot_count(199), default=1, metavar="K",
+                        help="system id of the first Cobot; the others follow (default %(default)s)")
     launch.add_argument("--battery", type=name_value, action="append", default=[], metavar="SYSID=FRACTION", help="initial state of charge of one Cobot, 0..1 (repeatable)")
     launch.add_argument("--no-table", action="store_true", help="print plain status lines instead of redrawing a table")
     hosting = launch.add_mutually_exclusive_group()
@@ -82,24 +88,38 @@ def main(argv: list[str] | None = None) -> int:
         from fsw.launcher import Launcher, default_run_dir
 
         keys = keys_from(parser, args)
-        for key, value in args.battery:
-            if not key.isdigit() or not 1 <= int(key) <= args.cobots:
-                parser.error(f"--battery {key}={value}: system id must be one of 1..{args.cobots}")
-            try:
-                fraction = float(value)
-            except ValueError:
-                parser.error(f"--battery {key}={value}: {value!r} is not a number")
-            if not 0.0 <= fraction <= 1.0:
-                parser.error(f"--battery {key}={value}: fraction outside 0..1")
-        if args.hosts is not None and args.hosts > args.cobots:
-            parser.error(f"--hosts {args.hosts}: more hosts than the {args.cobots} cobots")
+        _check_launch(parser, args)
         run_dir = Path(args.run_dir) if args.run_dir else default_run_dir(keys.swarm)
         launcher = Launcher(cobots=args.cobots, speed=args.speed, duration=args.duration, run_dir=run_dir, keys=keys,
-                            router=args.router, batteries=[f"{k}={v}" for k, v in args.battery],
+                            router=args.join or args.router or DEFAULT_ENDPOINT, batteries=[f"{k}={v}" for k, v in args.battery],
                             table=sys.stdout.isatty() and not args.no_table, hosts=args.hosts,
-                            process_per_cobot=args.process_per_cobot)
+                            process_per_cobot=args.process_per_cobot, first_sysid=args.first_sysid,
+                            join=args.join is not None)
         return asyncio.run(launcher.run())
     return 2
+
+
+def _check_launch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """What the options of `launch` must agree on; parser.error (exit status 2) when they do not."""
+    last = args.first_sysid + args.cobots - 1
+    if last > 199:
+        parser.error(f"--first-sysid {args.first_sysid} with {args.cobots} cobots reaches system id {last}: at most 199")
+    if args.hosts is not None and args.hosts > args.cobots:
+        parser.error(f"--hosts {args.hosts}: more hosts than the {args.cobots} cobots")
+    if args.join is not None:
+        if args.router is not None or args.battery:
+            parser.error("--join runs Cobot hosts only: --router and --battery belong to the swarm being joined")
+        if not args.join.startswith(("tcp/", "udp/", "tls/", "quic/")):
+            parser.error(f"--join {args.join}: give a Zenoh endpoint such as tcp/192.0.2.1:7447")
+    for key, value in args.battery:
+        if not key.isdigit() or not args.first_sysid <= int(key) <= last:
+            parser.error(f"--battery {key}={value}: system id must be one of {args.first_sysid}..{last}")
+        try:
+            fraction = float(value)
+        except ValueError:
+            parser.error(f"--battery {key}={value}: {value!r} is not a number")
+        if not 0.0 <= fraction <= 1.0:
+            parser.error(f"--battery {key}={value}: fraction outside 0..1")
 
 
 def _demo(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:

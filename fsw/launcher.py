@@ -25,11 +25,13 @@ from pathlib import Path
 from fsw.core.faults import FaultError, decode_table, describe
 from fsw.core.keys import HOMEBASE_NODE, SIM_NODE, Keys, cobot_node, host_name, sysid_of_cobot_node
 from fsw.core.mavlink import DatagramParser, mav, px4_mode_parts
+from fsw.core.router import READY as ROUTER_READY
 from fsw.core.transport import Transport, TransportError
 
 log = logging.getLogger("launcher")
 
 STOP_GRACE_S = 4.0
+ROUTER_WAIT_S = 15.0  # for the router process to listen
 VANISHED_GRACE_S = 1.0  # a Cobot gone this long while its host runs on has stopped inside the host
 MODE_NAMES = {(1, 0): "MANUAL", (2, 0): "ALTCTL", (3, 0): "POSCTL", (4, 1): "READY", (4, 2): "TAKEOFF",
               (4, 3): "HOLD", (4, 4): "MISSION", (4, 5): "RTL", (4, 6): "LAND", (5, 0): "ACRO",
@@ -107,6 +109,13 @@ class NodeView:
         self.dropped = msg.dropped
 
 
+def _read(path: Path) -> str:
+    try:
+        return path.read_text(errors="replace")
+    except OSError:
+        return ""
+
+
 def default_run_dir(swarm: str) -> Path:
     stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     return Path("runs") / f"{stamp}-{swarm}"
@@ -115,8 +124,9 @@ def default_run_dir(swarm: str) -> Path:
 class Launcher:
     def __init__(self, *, cobots: int, speed: float, duration: float | None, run_dir: Path, keys: Keys,
                  router: str, batteries: list[str], table: bool, hosts: int | None = None,
-                 process_per_cobot: bool = False):
+                 process_per_cobot: bool = False, first_sysid: int = 1, join: bool = False):
         self.cobots = cobots
+        self.join = join  # hosts only, for the swarm whose router is `router` (on another machine)
         self.speed = speed
         self.duration = duration
         self.run_dir = run_dir
@@ -131,12 +141,13 @@ class Launcher:
         self.sim_time_usec = 0
         common = ["--swarm", keys.swarm, "--router", router, "--run-dir", str(run_dir)]
         py = [sys.executable, "-m"]
-        sim_args = py + ["sim_bridge", "--speed", repr(speed)] + common
-        for b in batteries:
-            sim_args += ["--battery", b]
-        self._add(SIM_NODE, sim_args)
-        self._add(HOMEBASE_NODE, py + ["fsw.homebase", "--cobots", str(cobots)] + common)
-        sysids = list(range(1, cobots + 1))
+        if not join:
+            sim_args = py + ["sim_bridge", "--speed", repr(speed)] + common
+            for b in batteries:
+                sim_args += ["--battery", b]
+            self._add(SIM_NODE, sim_args)
+            self._add(HOMEBASE_NODE, py + ["fsw.homebase", "--cobots", str(cobots)] + common)
+        sysids = list(range(first_sysid, first_sysid + cobots))
         groups = spread(sysids, cobots if process_per_cobot else hosts or default_hosts(cobots))
         for group in groups:
             ids = f"{group[0]}-{group[-1]}" if len(group) > 1 else str(group[0])
@@ -171,7 +182,10 @@ class Launcher:
             self.faults = [f"(unreadable fault table: {exc})"]
 
     def _on_presence(self, key: str, alive: bool) -> None:
-        view = self.views.get(self.keys.node_of(key))
+        node = self.keys.node_of(key)
+        view = self.views.get(node)
+        if view is None and alive and sysid_of_cobot_node(node) is not None:
+            view = self.views[node] = NodeView()  # a Cobot another machine's launcher joined to the swarm
         if view is not None:
             view.alive = alive
             view.vanished_at = None if alive else time.monotonic()
@@ -191,27 +205,51 @@ class Launcher:
         self._stop = asyncio.Event()
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, self._stop.set)
-        transport = Transport(self.router, router=True)
-        try:
-            transport.open(loop)
-        except TransportError as exc:
-            print(f"shapeshifter: {exc}", file=sys.stderr)
+        router = None
+        if not self.join:
+            router = Child("router", [sys.executable, "-m", "fsw.core.router", "--listen", self.router],
+                           self.run_dir / "logs" / "router.out")
+            await self._start(router)
+        transport = await self._connect(loop, router)
+        if transport is None:
+            if router is not None:
+                await self._stop_all([router])
             return 1
         try:
             transport.subscribe(self.keys.status("*"), self._on_status)
             transport.subscribe(self.keys.clock, self._on_clock)
             transport.subscribe(self.keys.ctl_faults, self._on_faults)
             transport.watch_presence(self.keys.alive("*"), self._on_presence)
-            print(f"Swarm '{self.keys.swarm}': router {self.router}, {self.cobots} cobots on {self.hosts} hosts, "
+            verb = "joined at" if self.join else "router"
+            print(f"Swarm '{self.keys.swarm}': {verb} {self.router}, {self.cobots} cobots on {self.hosts} hosts, "
                   f"run folder {self.run_dir}", flush=True)
             for child in self.children:
                 await self._start(child)
             await self._supervise()
         finally:
-            await self._stop_children()
+            await self._stop_all(self.children)  # the children first: they close their sessions on the router
             transport.close()
+            if router is not None:
+                await self._stop_all([router])
         print("All processes stopped.", flush=True)
         return 0
+
+    async def _connect(self, loop: asyncio.AbstractEventLoop, router: Child | None) -> Transport | None:
+        """The launcher's own client session, once the router (its child, or the joined swarm's)
+        answers. Its own router must say it listens first: a client would otherwise reach whatever
+        router holds the endpoint, another swarm's say."""
+        deadline = time.monotonic() + ROUTER_WAIT_S
+        while router is not None and ROUTER_READY not in _read(router.log_path):
+            if router.proc.returncode is not None or time.monotonic() >= deadline:
+                print(f"shapeshifter: the Zenoh router did not start on {self.router}: "
+                      f"{_read(router.log_path).strip() or 'no word from it'}", file=sys.stderr, flush=True)
+                return None
+            await asyncio.sleep(0.05)
+        try:
+            return Transport(self.router).open(loop)
+        except TransportError as exc:
+            print(f"shapeshifter: {exc}", file=sys.stderr, flush=True)
+            return None
 
     async def _start(self, child: Child) -> None:
         out = open(child.log_path, "wb")
@@ -228,9 +266,9 @@ class Launcher:
                 if code is not None and not child.exit_reported:
                     self._report_exit(child, code)
             for node, view in self.views.items():
-                process = self._process_of[node]
-                if view.vanished_at is not None and now - view.vanished_at >= VANISHED_GRACE_S and process.name != node \
-                        and not process.exit_reported:
+                process = self._process_of.get(node)
+                if view.vanished_at is not None and now - view.vanished_at >= VANISHED_GRACE_S and process is not None \
+                        and process.name != node and not process.exit_reported:
                     view.vanished_at = None
                     print(f"!! {node} stopped while {process.name} runs on; log: {self._node_log(node)}", flush=True)
             if now >= next_draw:
@@ -257,8 +295,8 @@ class Launcher:
     def _node_log(self, node: str) -> Path:
         return self.run_dir / "logs" / f"{node}.log"
 
-    async def _stop_children(self) -> None:
-        running = [c for c in self.children if c.proc is not None and c.proc.returncode is None]
+    async def _stop_all(self, children: list[Child]) -> None:
+        running = [c for c in children if c.proc is not None and c.proc.returncode is None]
         for child in running:
             try:
                 child.proc.send_signal(signal.SIGTERM)
@@ -277,8 +315,9 @@ class Launcher:
         lines = [f"{'process':<11} {'alive':<5} {'sim time':>9} {'RTF':>5}  {'armed':<5} {'mode':<8} {'alt m':>6} {'batt':>5} {'drop':>5}  radio"]
         for name, v in self.views.items():
             sysid = sysid_of_cobot_node(name)
-            child = self._process_of[name]
-            alive = "yes" if v.alive and (child.proc is None or child.proc.returncode is None) else "NO"
+            child = self._process_of.get(name)  # None: a Cobot joined from another machine
+            running = child is None or child.proc is None or child.proc.returncode is None
+            alive = "yes" if v.alive and running else "NO"
             rtf = f"{v.rtf:5.2f}" if math.isfinite(v.rtf) else "    -"
             sim = f"{v.time_usec * 1e-6:8.1f}s"
             if sysid is not None:

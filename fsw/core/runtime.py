@@ -89,12 +89,13 @@ async def _serve(main: NodeMain, endpoint: str, router: bool) -> int:
 
 def run_stepping_node(main: Callable[[Transport, threading.Event], int], endpoint: str) -> int:
     """Run a node whose loop is the lockstep step, in this thread without asyncio (the sim and
-    the Cobot hosts: see `transport.Inbox` for why). SIGINT and SIGTERM set `stop`; the node's
-    loop must look at it at least every half second."""
+    the Cobot hosts: see `transport.Inbox` for why), as a Zenoh peer (the lockstep goes straight
+    between peers, not through the router). SIGINT and SIGTERM set `stop`; the node's loop must
+    look at it at least every half second."""
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    transport = Transport(endpoint)
+    transport = Transport(endpoint, peer=True)
     try:
         transport.open()
     except TransportError as exc:

@@ -34,6 +34,12 @@ def _config(mode: str, endpoint: str) -> zenoh.Config:
         config.insert_json5("connect/endpoints", "[]")
     else:
         config.insert_json5("connect/endpoints", json.dumps([endpoint]))
+        if mode == "peer":
+            # Peers learn each other from the router (gossip) and then talk directly: the lockstep's
+            # messages skip the router's hop (and the two process wake-ups it costs) each way.
+            host = endpoint.split("/", 1)[1].rsplit(":", 1)[0]
+            listen = host if host.startswith("127.") or host in ("localhost", "[::1]") else "0.0.0.0"
+            config.insert_json5("listen/endpoints", json.dumps([f"tcp/{listen}:0"]))
         # A client that cannot reach the router must fail fast and say so, not wait forever.
         config.insert_json5("connect/timeout_ms", "5000")
         config.insert_json5("connect/exit_on_failure", "true")
@@ -119,9 +125,12 @@ class Latest:
 class Transport:
     """One Zenoh session of a process, bound to its asyncio loop."""
 
-    def __init__(self, endpoint: str = DEFAULT_ENDPOINT, *, router: bool = False):
+    def __init__(self, endpoint: str = DEFAULT_ENDPOINT, *, router: bool = False, peer: bool = False):
+        """`router`: listen on `endpoint`; else connect to the router there, as a client, or with
+        `peer` as a peer that also takes direct connections from the other peers."""
         self.endpoint = endpoint
         self.router = router
+        self.peer = peer
         self._session: zenoh.Session | None = None
         self._declared: list = []
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -130,7 +139,7 @@ class Transport:
         """Open the session; `loop` is the asyncio loop of `subscribe` and `watch_presence` (a
         process without one uses inboxes only)."""
         self._loop = loop
-        mode = "router" if self.router else "client"
+        mode = "router" if self.router else "peer" if self.peer else "client"
         try:
             self._session = zenoh.open(_config(mode, self.endpoint))
         except zenoh.ZError as exc:

@@ -5,7 +5,8 @@ Cobot instance i (system id i+1) has an API link from local port 14580+i to 127.
 port 18570 to 127.0.0.1:14550 (QGroundControl, MAVProxy). Datagrams from ground control are
 parsed, malformed ones counted and dropped, and the valid frames go out on the homebase's radio
 (to the targeted Cobot, or to all: mavlink-router's rules); frames from a Cobot go to its API
-link and to the GCS link. A link that answered from another address
+link and to the GCS link. API links open for the Cobots the swarm starts with and for every
+Cobot that joins later (a host on another machine). A link that answered from another address
 (a ground station on another port or host) is answered there from then on.
 """
 
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from typing import Callable
+from typing import Callable, Container, Iterable
 
 from fsw.core.mavlink import DatagramParser, MAVLinkMessage, frame_target
 from fsw.core.radio import BROADCAST
@@ -60,47 +61,55 @@ class UdpLink(asyncio.DatagramProtocol):
             self.transport.close()
 
 
-def radio_destination(msg: MAVLinkMessage, instances: int) -> int | None:
+def radio_destination(msg: MAVLinkMessage, cobots: Container[int]) -> int | None:
     """Where a ground frame goes on the radio, by mavlink-router's rules: a message targeted at a
     Cobot's system goes to that Cobot, one for every system (0, or no target) to all, one for the
     homebase itself or for an unknown system nowhere."""
     system, _ = frame_target(msg)
     if system == 0:
         return BROADCAST
-    if 1 <= system <= instances:
+    if system in cobots:
         return system
     return None
 
 
 class Gateway:
-    def __init__(self, instances: int, to_swarm: Callable[[bytes, int], None], on_local: Callable[[MAVLinkMessage], None],
+    def __init__(self, to_swarm: Callable[[bytes, int], None], on_local: Callable[[MAVLinkMessage], None],
                  *, bind_host: str = "0.0.0.0", remote_host: str = "127.0.0.1", port_offset: int = 0):
-        self.instances = instances
         self.to_swarm = to_swarm
         self.on_local = on_local
         self.bind_host = bind_host
         self.remote_host = remote_host
         self.port_offset = port_offset
         self.api: dict[int, UdpLink] = {}
+        self.cobots: set[int] = set()  # the Cobots known to be in the swarm
         self.gcs: UdpLink | None = None
 
-    async def open(self) -> None:
+    async def open(self, cobots: Iterable[int]) -> None:
+        """The GCS link and the API links of `cobots` (system ids)."""
         loop = asyncio.get_running_loop()
-        for i in range(self.instances):
-            link = UdpLink(f"api-{i}", (self.remote_host, API_REMOTE_BASE + i + self.port_offset), self._from_ground)
-            await loop.create_datagram_endpoint(lambda link=link: link, local_addr=(self.bind_host, API_LOCAL_BASE + i + self.port_offset))
-            self.api[i + 1] = link
         self.gcs = UdpLink("gcs", (self.remote_host, GCS_REMOTE_PORT + self.port_offset), self._from_ground)
         await loop.create_datagram_endpoint(lambda: self.gcs, local_addr=(self.bind_host, GCS_LOCAL_PORT + self.port_offset))
-        log.info("API links on UDP %d..%d -> %d..%d, GCS link %d -> %d", API_LOCAL_BASE + self.port_offset,
-                 API_LOCAL_BASE + self.port_offset + self.instances - 1, API_REMOTE_BASE + self.port_offset,
-                 API_REMOTE_BASE + self.port_offset + self.instances - 1, GCS_LOCAL_PORT + self.port_offset,
-                 GCS_REMOTE_PORT + self.port_offset)
+        for sysid in cobots:
+            await self.add_cobot(sysid)
+        log.info("GCS link %d -> %d; API links of cobots %s", GCS_LOCAL_PORT + self.port_offset,
+                 GCS_REMOTE_PORT + self.port_offset, sorted(self.api))
+
+    async def add_cobot(self, sysid: int) -> None:
+        """Open the API link of Cobot `sysid` (instance sysid - 1) unless it is open."""
+        self.cobots.add(sysid)  # routed to, even if its API link cannot open
+        if sysid in self.api:
+            return
+        i = sysid - 1
+        link = UdpLink(f"api-{i}", (self.remote_host, API_REMOTE_BASE + i + self.port_offset), self._from_ground)
+        await asyncio.get_running_loop().create_datagram_endpoint(
+            lambda: link, local_addr=(self.bind_host, API_LOCAL_BASE + i + self.port_offset))
+        self.api[sysid] = link
 
     def _from_ground(self, link: UdpLink, msgs: list[MAVLinkMessage]) -> None:
         by_dst: dict[int, list[bytes]] = {}
         for msg in msgs:
-            dst = radio_destination(msg, self.instances)
+            dst = radio_destination(msg, self.cobots)
             if dst is not None:
                 by_dst.setdefault(dst, []).append(msg.get_msgbuf())
             self.on_local(msg)

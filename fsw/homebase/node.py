@@ -1,7 +1,8 @@
 """The Home-base process: its own MAVLink system (HOMEBASE_SYSID), its radio, the ground gateway.
 
 It heartbeats on simulation time (from `sim/clock`) on the GCS link, relays between the UDP
-links and its radio (radio node 200 of the mesh), keeps the swarm's fault table (republishes
+links and its radio (radio node 200 of the mesh), opens the API link of every Cobot that appears
+(`alive/cobot-K`, hosts joining from another machine included), keeps the swarm's fault table (republishes
 `ctl/faults` every second and drops faults whose time is up), and answers commands addressed to
 it (none are implemented yet: each gets MAV_RESULT_UNSUPPORTED).
 """
@@ -12,7 +13,7 @@ import asyncio
 import logging
 
 from fsw.core.faults import encode_table
-from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, Keys
+from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, Keys, sysid_of_cobot_node
 from fsw.core.mavlink import RESULT_UNSUPPORTED, Codec, DatagramParser, MAVLinkMessage, frame_target, mav
 from fsw.core.node_status import encode_status
 from fsw.core.radio_port import Air, RadioPort
@@ -34,7 +35,8 @@ class HomebaseNode:
         self.codec = Codec(HOMEBASE_SYSID, HOMEBASE_COMPID)
         self.clock_parser = DatagramParser()
         self.radio_parser = DatagramParser()
-        self.gateway = Gateway(instances, self._to_swarm, self._on_local, port_offset=port_offset)
+        self.instances = instances
+        self.gateway = Gateway(self._to_swarm, self._on_local, port_offset=port_offset)
         self.air = Air()
         self.radio = RadioPort(HOMEBASE_NODE, HOMEBASE_SYSID, HOMEBASE_SYSID, self.air)
         self.time_usec = 0
@@ -64,6 +66,18 @@ class HomebaseNode:
             by_source.setdefault(msg.get_srcSystem(), []).append(msg.get_msgbuf())
         for sysid, frames in by_source.items():
             self.gateway.from_cobot(sysid, b"".join(frames))
+
+    def _on_presence(self, key: str, alive: bool) -> None:
+        sysid = sysid_of_cobot_node(self.keys.node_of(key))
+        if alive and sysid is not None and sysid not in self.gateway.cobots:
+            asyncio.ensure_future(self._add_cobot(sysid))
+
+    async def _add_cobot(self, sysid: int) -> None:
+        try:
+            await self.gateway.add_cobot(sysid)
+            log.info("cobot %d joined: API link open", sysid)
+        except OSError as exc:
+            log.error("cobot %d joined, but its API link cannot open: %s (it is still on the GCS link)", sysid, exc)
 
     def _keep_faults(self) -> None:
         """The keeper of `ctl/faults`: expire by simulation time, republish the latest table."""
@@ -96,11 +110,12 @@ class HomebaseNode:
         self.status = t.publisher(self.keys.status(HOMEBASE_NODE))
         self.faults = t.publisher(self.keys.ctl_faults)
         try:
-            await self.gateway.open()
+            await self.gateway.open(range(1, self.instances + 1))
         except OSError as exc:
             log.error("cannot open the UDP links: %s", exc)
             return 4
         try:
+            t.watch_presence(self.keys.alive("cobot-$*"), self._on_presence)
             t.subscribe(self.keys.clock, self._on_clock)
             t.declare_presence(self.keys.alive(HOMEBASE_NODE))
             await stop.wait()
