@@ -17,6 +17,8 @@ import sys
 import tempfile
 import time
 
+from fsw.core.clock import SimClock
+from fsw.core.keys import Keys
 from fsw.core.mavlink import DatagramParser, mav
 from fsw.core.transport import Transport
 
@@ -45,12 +47,7 @@ async def measure(cobots: int, window_s: float, join_timeout_s: float, hosting: 
                              "--run-dir", run_dir, "--no-table", *hosting], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     loop = asyncio.get_running_loop()
     parser = DatagramParser()
-    state = {"sim_us": 0, "members": 0}
-
-    def on_clock(key, payload):
-        for msg in parser.parse(payload):
-            if msg.get_msgId() == mav.MAVLINK_MSG_ID_SYSTEM_TIME:
-                state["sim_us"] = msg.time_boot_ms * 1000
+    state = {"members": 0}
 
     def on_status(key, payload):
         for msg in parser.parse(payload):
@@ -60,7 +57,7 @@ async def measure(cobots: int, window_s: float, join_timeout_s: float, hosting: 
     await asyncio.sleep(1.0)  # the launcher opens the router
     transport = Transport().open(loop)
     try:
-        transport.subscribe("ss/titan/sim/clock", on_clock)
+        clock = SimClock(transport, Keys())
         transport.subscribe("ss/titan/status/sim", on_status)
         deadline = time.monotonic() + join_timeout_s
         while state["members"] < cobots and time.monotonic() < deadline:
@@ -68,9 +65,9 @@ async def measure(cobots: int, window_s: float, join_timeout_s: float, hosting: 
         joined = state["members"]
         await asyncio.sleep(2.0)  # let start-up transients pass
         pids = _children(proc.pid) + [proc.pid]
-        sim0, wall0, cpu0 = state["sim_us"], time.monotonic(), _cpu_seconds(pids)
+        sim0, wall0, cpu0 = (clock.usec or 0), time.monotonic(), _cpu_seconds(pids)
         await asyncio.sleep(window_s)
-        sim1, wall1, cpu1 = state["sim_us"], time.monotonic(), _cpu_seconds(pids)
+        sim1, wall1, cpu1 = (clock.usec or 0), time.monotonic(), _cpu_seconds(pids)
     finally:
         transport.close()
         proc.send_signal(signal.SIGTERM)

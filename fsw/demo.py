@@ -30,6 +30,7 @@ from mavsdk.asyncio.plugins.telemetry import Battery, FlightMode, LandedState, P
 from mavsdk.exceptions import MavsdkError
 from mavsdk.logging import log_subscribe, log_unsubscribe
 
+from fsw.core.clock import SimClock
 from fsw.core.geo import GeoOrigin
 from fsw.core.keys import SIM_NODE, Keys
 from fsw.core.mavlink import DatagramParser, mav
@@ -234,7 +235,7 @@ class SimView:
 
     def __init__(self, keys: Keys):
         self.keys = keys
-        self.seconds: float | None = None
+        self._clock: SimClock | None = None
         self.members = 0
         self._parser = DatagramParser()
         self._status = asyncio.Event()
@@ -242,17 +243,17 @@ class SimView:
 
     def open(self, router: str) -> None:
         self._transport = Transport(router).open(asyncio.get_running_loop())
-        self._transport.subscribe(self.keys.clock, self._on_clock)
+        self._clock = SimClock(self._transport, self.keys)
         self._transport.subscribe(self.keys.status(SIM_NODE), self._on_status)
 
     def close(self) -> None:
         if self._transport is not None:
             self._transport.close()
 
-    def _on_clock(self, key: str, payload: bytes) -> None:
-        for msg in self._parser.parse(payload):
-            if msg.get_msgId() == mav.MAVLINK_MSG_ID_SYSTEM_TIME:
-                self.seconds = msg.time_boot_ms / 1000
+    @property
+    def seconds(self) -> float | None:
+        """Simulation time (None until the clock is heard)."""
+        return self._clock.seconds if self._clock is not None else None
 
     def _on_status(self, key: str, payload: bytes) -> None:
         for msg in self._parser.parse(payload):

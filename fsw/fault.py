@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Awaitable, Callable
 
 from fsw.core.cli_args import keys_from, non_negative_float
+from fsw.core.clock import SimClock
 from fsw.core.faults import FaultError, FaultTable, decode_table, encode_table, fault_from
 from fsw.core.keys import DEFAULT_SWARM, Keys
 from fsw.core.mavlink import Codec, DatagramParser, mav
@@ -62,14 +63,16 @@ class FaultLink:
     def __init__(self, transport: Transport, keys: Keys):
         self.keys = keys
         self.table: FaultTable | None = None
-        self.now_usec: int | None = None
-        self.clock_samples = 0
         self._codec = Codec(CLI_SYSID, CLI_COMPID)
         self._parser = DatagramParser()
         self._sample = asyncio.Event()
         self._publisher = transport.publisher(keys.ctl_faults)
         transport.subscribe(keys.ctl_faults, self._on_table)
-        transport.subscribe(keys.clock, self._on_clock)
+        self.clock = SimClock(transport, keys, lambda usec: self._sample.set())
+
+    @property
+    def now_usec(self) -> int | None:
+        return self.clock.usec
 
     def _on_table(self, key: str, payload: bytes) -> None:
         try:
@@ -77,13 +80,6 @@ class FaultLink:
         except FaultError as exc:
             _complain(f"ignoring a bad fault table on {key}: {exc}")
         self._sample.set()
-
-    def _on_clock(self, key: str, payload: bytes) -> None:
-        for msg in self._parser.parse(payload):
-            if msg.get_msgId() == mav.MAVLINK_MSG_ID_SYSTEM_TIME:
-                self.now_usec = msg.time_boot_ms * 1000
-                self.clock_samples += 1
-                self._sample.set()
 
     async def until(self, done: Callable[[], bool], timeout_s: float | None = None) -> bool:
         """Wait until `done()` holds after some sample, or `timeout_s` passes; whether it holds."""
@@ -107,11 +103,7 @@ class FaultLink:
 
     async def reach(self, due_usec: int) -> bool:
         """Wait for simulation time `due_usec`; False if the clock falls silent for CLOCK_WAIT_S."""
-        while self.now_usec is None or self.now_usec < due_usec:
-            seen = self.clock_samples
-            if not await self.until(lambda: self.clock_samples != seen, CLOCK_WAIT_S):
-                return False
-        return True
+        return await self.clock.until(due_usec, CLOCK_WAIT_S)
 
     def publish(self, table: FaultTable) -> None:
         self.table = table

@@ -22,6 +22,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fsw.core.clock import SimClock
 from fsw.core.faults import FaultError, decode_table, describe
 from fsw.core.keys import HOMEBASE_NODE, SIM_NODE, Keys, cobot_node, host_name, sysid_of_cobot_node
 from fsw.core.mavlink import DatagramParser, mav, px4_mode_parts
@@ -138,7 +139,6 @@ class Launcher:
         self._process_of: dict[str, Child] = {}  # node -> the process that runs it
         self.parser = DatagramParser()
         self.faults: list[str] = []  # the active link faults, described
-        self.sim_time_usec = 0
         common = ["--swarm", keys.swarm, "--router", router, "--run-dir", str(run_dir)]
         py = [sys.executable, "-m"]
         if not join:
@@ -190,12 +190,9 @@ class Launcher:
             view.alive = alive
             view.vanished_at = None if alive else time.monotonic()
 
-    def _on_clock(self, key: str, payload: bytes) -> None:
-        for msg in self.parser.parse(payload):
-            if msg.get_msgId() == mav.MAVLINK_MSG_ID_SYSTEM_TIME:
-                self.sim_time_usec = msg.time_boot_ms * 1000
-        if self.duration is not None and self.sim_time_usec >= self.duration * 1e6 and not self._stop.is_set():
-            log.info("simulation time %.1f s reached the duration", self.sim_time_usec * 1e-6)
+    def _on_tick(self, usec: int) -> None:
+        if self.duration is not None and usec >= self.duration * 1e6 and not self._stop.is_set():
+            log.info("simulation time %.1f s reached the duration", usec * 1e-6)
             self._stop.set()
 
     # --- lifecycle -------------------------------------------------------------------------------
@@ -217,7 +214,7 @@ class Launcher:
             return 1
         try:
             transport.subscribe(self.keys.status("*"), self._on_status)
-            transport.subscribe(self.keys.clock, self._on_clock)
+            SimClock(transport, self.keys, self._on_tick)
             transport.subscribe(self.keys.ctl_faults, self._on_faults)
             transport.watch_presence(self.keys.alive("*"), self._on_presence)
             verb = "joined at" if self.join else "router"

@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import logging
 
+from fsw.core.clock import SimClock
 from fsw.core.faults import encode_table
 from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, Keys, sysid_of_cobot_node
 from fsw.core.mavlink import RESULT_UNSUPPORTED, Codec, DatagramParser, MAVLinkMessage, frame_target, mav
@@ -33,7 +34,6 @@ class HomebaseNode:
         self.transport = transport
         self.keys = keys
         self.codec = Codec(HOMEBASE_SYSID, HOMEBASE_COMPID)
-        self.clock_parser = DatagramParser()
         self.radio_parser = DatagramParser()
         self.instances = instances
         self.gateway = Gateway(self._to_swarm, self._on_local, port_offset=port_offset)
@@ -87,10 +87,8 @@ class HomebaseNode:
             self._next_faults = self.time_usec + FAULTS_US
             self.faults.put(encode_table(self.codec, table))
 
-    def _on_clock(self, key: str, payload: bytes) -> None:
-        for msg in self.clock_parser.parse(payload):
-            if msg.get_msgId() == mav.MAVLINK_MSG_ID_SYSTEM_TIME:
-                self.time_usec = msg.time_boot_ms * 1000
+    def _on_tick(self, usec: int) -> None:
+        self.time_usec = usec
         for delivered in self.radio.poll(self.time_usec):
             self._on_radio(delivered)
         self._keep_faults()
@@ -100,7 +98,7 @@ class HomebaseNode:
             self.gateway.to_gcs(self.codec.encode(hb))
         if self.time_usec >= self._next_status:
             self._next_status = self.time_usec + STATUS_US
-            dropped = self.gateway.dropped + self.clock_parser.dropped + self.radio_parser.dropped + self.air.dropped
+            dropped = self.gateway.dropped + self.clock.dropped + self.radio_parser.dropped + self.air.dropped
             self.status.put(encode_status(self.codec, self.time_usec, mav.SS_NODE_KIND_HOMEBASE, dropped=dropped)
                             + self.radio.stats_frames(self.codec))
 
@@ -116,7 +114,7 @@ class HomebaseNode:
             return 4
         try:
             t.watch_presence(self.keys.alive("cobot-$*"), self._on_presence)
-            t.subscribe(self.keys.clock, self._on_clock)
+            self.clock = SimClock(t, self.keys, self._on_tick)
             t.declare_presence(self.keys.alive(HOMEBASE_NODE))
             await stop.wait()
         finally:

@@ -19,6 +19,8 @@ os.environ.setdefault("MAVLINK20", "1")
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 
+from fsw.core.clock import SimClock  # noqa: E402
+from fsw.core.keys import Keys  # noqa: E402
 from fsw.core.mavlink import Codec, DatagramParser, mav, px4_custom_mode  # noqa: E402
 from fsw.core.transport import Transport  # noqa: E402
 
@@ -108,19 +110,14 @@ async def node_status(node: str, timeout: float = 10.0, with_links: bool = False
     return status
 
 
-class SimClock:
-    """The swarm's simulation time as `sim/clock` tells it, kept current by the event loop (so a
-    thread doing blocking ground-station I/O can stamp what it receives with simulation time)."""
+class SwarmClock(SimClock):
+    """The swarm's simulation time (`fsw.core.clock.SimClock`) on a Zenoh session of its own, kept
+    current by the event loop (so a thread doing blocking ground-station I/O can stamp what it
+    receives with simulation time)."""
 
     def __init__(self, loop: asyncio.AbstractEventLoop):
-        self.usec: int | None = None
-        self._parser = DatagramParser()
         self._transport = Transport().open(loop)
-        self._transport.subscribe("ss/titan/sim/clock", self._on_clock)
-
-    def _on_clock(self, key: str, payload: bytes) -> None:
-        for msg in of_type(self._parser.parse(payload), mav.MAVLINK_MSG_ID_SYSTEM_TIME):
-            self.usec = msg.time_boot_ms * 1000
+        super().__init__(self._transport, Keys())
 
     def close(self) -> None:
         self._transport.close()

@@ -23,7 +23,7 @@ from fsw.core.params import ParamStore
 from fsw.core.keys import HOMEBASE_SYSID
 from sim_bridge.params import ALL as SIM_PARAMS
 from sim_bridge.scene import build_scene
-from tests.integration.ground import Gcs, SimClock, mode_is, next_frames, node_status, of_type
+from tests.integration.ground import Gcs, SwarmClock, mode_is, next_frames, node_status, of_type
 
 pytestmark = pytest.mark.integration
 
@@ -73,18 +73,20 @@ def fly_away(gcs: Gcs, metres: float) -> None:
         assert time.monotonic() < deadline, f"cobot {gcs.sysid} did not set off"
 
 
-def heartbeat_gaps(gcs: Gcs, seconds: float) -> list[float]:
-    """Wall seconds between arrivals of the Cobot's HEARTBEATs during `seconds` (the first gap
-    counted from the start)."""
-    arrivals = [time.monotonic()]
-    while time.monotonic() < arrivals[0] + seconds:
+def heartbeat_gaps(gcs: Gcs, clock: SwarmClock, seconds: float) -> list[float]:
+    """Simulation seconds between arrivals of the Cobot's HEARTBEATs during `seconds` of
+    simulation time (the first gap counted from the start), however fast the swarm runs."""
+    arrivals = [clock.usec]
+    wall_deadline = time.monotonic() + 10 * seconds  # only a stalled swarm gets here
+    while clock.usec < arrivals[0] + seconds * 1e6:
+        assert time.monotonic() < wall_deadline, "the simulation clock stalled"
         msg = gcs.conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5)
         if msg is not None and msg.get_srcSystem() == gcs.sysid:
-            arrivals.append(time.monotonic())
-    return [b - a for a, b in zip(arrivals, arrivals[1:])]
+            arrivals.append(clock.usec)
+    return [(b - a) * 1e-6 for a, b in zip(arrivals, arrivals[1:])]
 
 
-def throughput(gcs: Gcs, clock: SimClock, seconds: float) -> float:
+def throughput(gcs: Gcs, clock: SwarmClock, seconds: float) -> float:
     """Bit/s of the datagrams (the Cobot's frames) reaching its ground link over `seconds` of
     simulation time, after one second to fill the queues, while the ground asks for the whole
     parameter list faster than a link can carry it. Read off the socket: no parser to lag behind."""
@@ -106,7 +108,7 @@ async def test_a_cobot_150_m_into_the_tube_stays_connected_through_three_relays(
     scene = build_scene(SIM, 1.0 / SIM["SIM_RATE"])
     cave = scene.cave
     gcs = {sysid: Gcs(sysid) for sysid in CHAIN}
-    clock = SimClock(asyncio.get_running_loop())
+    clock = SwarmClock(asyncio.get_running_loop())
     pool = ThreadPoolExecutor(len(CHAIN))
     try:
         await asyncio.to_thread(lambda: list(pool.map(Gcs.take_off, gcs.values())))
@@ -143,7 +145,7 @@ async def test_a_cobot_150_m_into_the_tube_stays_connected_through_three_relays(
         assert DEEPEST not in homebase_rows or homebase_rows[DEEPEST].rx_rate == 0
 
         # yet the ground keeps hearing it, and it answers
-        gaps = await asyncio.to_thread(heartbeat_gaps, deep, 10.0)
+        gaps = await asyncio.to_thread(heartbeat_gaps, deep, clock, 10.0)
         assert len(gaps) >= 8 and max(gaps) < 3.0, gaps
         value = await asyncio.to_thread(
             deep.request, lambda m: m.param_request_read_send(DEEPEST, 1, b"MIS_TAKEOFF_ALT", -1), "PARAM_VALUE",
