@@ -138,6 +138,7 @@ class LinkTable:
         self._links: dict[tuple[int, int], Link] = {}
         self._peers: dict[int, list[tuple[int, Link]]] = {}
         self._time: int | None = None
+        self.version = 0  # changes with every update
 
     def update(self, entries: Iterable, now: int) -> None:
         """`entries`: SS_RADIO_LINK messages or `Link`-ordered tuples."""
@@ -150,16 +151,17 @@ class LinkTable:
             peers.setdefault(a, []).append((b, link))
             peers.setdefault(b, []).append((a, link))
         self._links, self._peers, self._time = links, peers, now
+        self.version += 1
 
-    def _fresh(self, now: int) -> bool:
+    def fresh(self, now: int) -> bool:
         return self._time is not None and now - self._time <= self.timeout_usec
 
     def link(self, a: int, b: int, now: int) -> Link | None:
-        return self._links.get(_pair(a, b)) if self._fresh(now) else None
+        return self._links.get(_pair(a, b)) if self.fresh(now) else None
 
     def peers(self, node: int, now: int) -> list[tuple[int, Link]]:
         """(peer, link) of every node in range of `node`."""
-        return self._peers.get(node, []) if self._fresh(now) else []
+        return self._peers.get(node, []) if self.fresh(now) else []
 
 
 # --- what the injected faults do to a link ---------------------------------------------------------
@@ -196,17 +198,24 @@ class LinkFaults:
     query costs one comparison."""
 
     def __init__(self, table: FaultTable | None = None):
+        self.version = 0  # changes whenever the faults in force do
         self.update(table if table is not None else FaultTable())
 
     def update(self, table: FaultTable) -> None:
         self._set(list(table))
 
     def _set(self, faults: list[tuple[int, Fault]]) -> None:
+        self.version += 1
         self._faults = faults
         self._partitions = [{node: number for number, group in enumerate(f.groups, start=1) for node in group}
                             for _, f in faults if f.kind == PARTITION]
         self._next_end = min((f.until_usec for _, f in faults if f.until_usec), default=math.inf)
         self._cache: dict[tuple[int, int], LinkEffect] = {}
+
+    def version_at(self, now: int) -> int:
+        """A number that changes whenever the faults in force do (a new table, or one ending by `now`)."""
+        self._active(now)
+        return self.version
 
     def _active(self, now: int) -> list[tuple[int, Fault]]:
         if now >= self._next_end:
@@ -607,19 +616,25 @@ class Router:
     """Next hops by Dijkstra over the link-state graph, cost ETX = 1 / (d_f d_r) per link.
 
     A link is an edge only when each end reports hearing the other (no acknowledgements travel,
-    but a route must work both ways). Routes are recomputed only after a table changed."""
+    but a route must work both ways). Routes are recomputed only after a table changed, and, asked
+    with the time, at most once per `min_interval_usec` while a route to the destination exists:
+    among 48 nodes some ratio changes with nearly every beacon, and each Dijkstra costs O(N^2)."""
 
-    def __init__(self, node: int, neighbours: NeighbourTable, lsdb: LinkStateDb):
+    def __init__(self, node: int, neighbours: NeighbourTable, lsdb: LinkStateDb, min_interval_usec: int = 0):
         self.node = node
         self.neighbours = neighbours
         self.lsdb = lsdb
+        self.min_interval_usec = min_interval_usec
         self._versions: tuple[int, int] | None = None
         self._next: dict[int, int] = {}
+        self._computed_at = -math.inf
 
-    def next_hop(self, dst: int) -> int | None:
+    def next_hop(self, dst: int, now: int | None = None) -> int | None:
         versions = (self.neighbours.version, self.lsdb.version)
-        if versions != self._versions:
+        if versions != self._versions and (now is None or dst not in self._next
+                                           or now - self._computed_at >= self.min_interval_usec):
             self._next, self._versions = self._compute(), versions
+            self._computed_at = -math.inf if now is None else now
         return self._next.get(dst)
 
     def _compute(self) -> dict[int, int]:
@@ -655,7 +670,8 @@ BEACON_PERIOD_US = 1_000_000
 MAX_HOPS = 16
 # A neighbour or link state not refreshed for this many beacon periods is gone (checked at each beacon).
 EXPIRY_BEACONS = 4
-RELAY_RATIO = 0.9  # a neighbour that a flood's transmitter hears below this may have missed it
+ROUTE_INTERVAL_US = 500_000  # routes follow the link state at most this often (half a beacon period)
+RELAY_RATIO = 0.75  # a neighbour that a flood's transmitter hears below this may have missed it
 
 
 @dataclass
@@ -671,9 +687,10 @@ class MeshCounters:
 class MeshNode:
     """One node's radio mesh: originates, receives, relays and routes, on simulation time.
 
-    DATA rules: unicast (next_hop a node) is relayed by that node toward dst with ttl - 1; flood
-    (next_hop BROADCAST: dst BROADCAST, or no route known yet) is relayed at most once by a node,
-    while ttl > 0 and only where it can reach more (`_relay_reaches_more`), and delivered where dst
+    DATA rules: unicast (next_hop a node) is relayed by that node toward dst with ttl - 1; a node
+    with no route to dst yet sends straight to dst if it hears dst, else floods. A flood (next_hop
+    BROADCAST: dst BROADCAST, or no route known yet) is relayed at most once by a node, while
+    ttl > 0 and only where it can reach more (`_relay_reaches_more`), and delivered where dst
     matches. Floods are suppressed by (kind, origin, seq); unicast
     is not, so a DUPLICATION fault on a route reaches the application as it would by radio.
     BEACONs go out every `beacon_period_usec` and are flooded to build every node's link state."""
@@ -690,17 +707,19 @@ class MeshNode:
         expiry = EXPIRY_BEACONS * beacon_period_usec
         self.neighbours = NeighbourTable(expiry)
         self.lsdb = LinkStateDb(expiry)
-        self.router = Router(node, self.neighbours, self.lsdb)
+        self.router = Router(node, self.neighbours, self.lsdb, ROUTE_INTERVAL_US)
         self.seen = SeenSet()
         self.counters = MeshCounters()
         self.beacon_period_usec = beacon_period_usec
         self.max_hops = max_hops
         self._seq = {DATA: 0, BEACON: 0}
         self._next_beacon = -math.inf
+        self._rate_key: tuple | None = None
+        self._rate = NOMINAL_BANDWIDTH
 
     def send(self, frames: bytes, dst: int, now: int) -> bool:
         """Originate a DATA packet for `dst` (BROADCAST for all); False if the queue dropped it."""
-        hop = BROADCAST if dst == BROADCAST else self._route(dst)
+        hop = BROADCAST if dst == BROADCAST else self._route(dst, now)
         return self.tx.enqueue(encode_packet(Packet(DATA, self.node, dst, self.node, hop, self._next_seq(DATA),
                                                     self.max_hops, frames)), now)
 
@@ -729,7 +748,7 @@ class MeshNode:
             self.tx.enqueue(encode_packet(beacon), now, control=True)
         if not self.tx.queued:
             return []  # most steps: the rate (a look at every link) is not needed
-        sent = self.tx.due(now, channel_rate(self.node, self.links, self.faults, now))
+        sent = self.tx.due(now, self._channel_rate(now))
         for packet in sent:
             self._count_sent(packet, now)
         return sent
@@ -737,17 +756,28 @@ class MeshNode:
     def stats(self, now: int) -> list[LinkStats]:
         return self.book.rows(now, self.tx.queued, self.tx.dropped)
 
+    def _channel_rate(self, now: int) -> float:
+        """`channel_rate`, worked out again only when the link table or the faults changed."""
+        key = (self.links.version, self.links.fresh(now), self.faults.version_at(now))
+        if key != self._rate_key:
+            self._rate_key, self._rate = key, channel_rate(self.node, self.links, self.faults, now)
+        return self._rate
+
     def _next_seq(self, kind: int) -> int:
         seq = self._seq[kind]
         self._seq[kind] = (seq + 1) & SEQ_MASK
         return seq
 
-    def _route(self, dst: int) -> int:
-        hop = self.router.next_hop(dst)
-        if hop is None:
-            self.counters.flooded += 1
-            return BROADCAST
-        return hop
+    def _route(self, dst: int, now: int) -> int:
+        """The next hop toward `dst`: the route, else `dst` itself when it is heard directly (its
+        beacons arrive, but the link state has not yet shown both ends), else a flood."""
+        hop = self.router.next_hop(dst, now)
+        if hop is not None:
+            return hop
+        if dst in self.neighbours.peers():
+            return dst
+        self.counters.flooded += 1
+        return BROADCAST
 
     def _handle(self, p: Packet, now: int) -> bytes | None:
         if p.src == self.node:
@@ -764,7 +794,7 @@ class MeshNode:
         if p.ttl == 0:
             self.counters.hop_limit += 1
         else:
-            self._relay(p, self._route(p.dst), now)
+            self._relay(p, self._route(p.dst, now), now)
         return None
 
     def _on_flood(self, p: Packet, now: int) -> bytes | None:

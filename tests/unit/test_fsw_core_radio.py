@@ -520,6 +520,45 @@ def test_router_prefers_the_lower_etx_and_needs_both_directions():
     assert router.next_hop(4) is None  # recomputed when a link state changed
 
 
+def test_asked_with_the_time_routes_follow_the_link_state_at_most_every_interval():
+    neighbours, lsdb = NeighbourTable(10**9), LinkStateDb(10**9)
+    neighbours.heard(2, 0, 0)
+    lsdb.update(2, 0, {1: 1.0, 3: 1.0}, 0)
+    lsdb.update(3, 0, {2: 1.0}, 0)
+    router = Router(1, neighbours, lsdb, min_interval_usec=500_000)
+    assert router.next_hop(3, 0) == 2
+    lsdb.update(2, 1, {1: 1.0}, 0)  # 2 no longer hears 3
+    assert router.next_hop(3, 100_000) == 2  # within the interval: the last routes stand
+    assert router.next_hop(3, 500_000) is None  # then they follow the link state
+    lsdb.update(2, 2, {1: 1.0, 3: 1.0}, 0)
+    assert router.next_hop(3, 510_000) == 2  # no route to it: looked for at once
+
+
+def test_without_a_route_a_node_heard_directly_gets_unicast_not_a_flood():
+    m = mesh(1, entry(1, HB))
+    m.on_air(encode_packet(Packet(BEACON, HB, BROADCAST, HB, BROADCAST, 0, 8, encode_beacon({}))), 0)
+    assert m.router.next_hop(HB) is None  # HB's beacon does not list 1 yet: no route both ways
+    assert m.send(b"frames", HB, 0)
+    sent, = transmitted(m, 100_000)
+    assert (sent.dst, sent.next_hop) == (HB, HB) and m.counters.flooded == 0
+    assert m.send(b"frames", 7, 100_000)  # a node it has never heard: flooded
+    sent, = transmitted(m, 200_000)
+    assert (sent.dst, sent.next_hop) == (7, BROADCAST) and m.counters.flooded == 1
+
+
+def test_the_channel_rate_follows_a_new_link_table_and_a_fault():
+    m = mesh(1, entry(1, 2, bandwidth=300_000))
+    assert m._channel_rate(0) == 300_000
+    m.links.update([entry(1, 2, bandwidth=100_000)], 10)
+    assert m._channel_rate(10) == 100_000
+    table = FaultTable()
+    table.add(Fault(BANDWIDTH, 1, value1=9600.0, until_usec=1_000))
+    m.faults.update(table)
+    assert m._channel_rate(20) == pytest.approx(9600)
+    assert m._channel_rate(1_000) == 100_000  # the fault ended
+    assert m._channel_rate(3_000_000) == NOMINAL_BANDWIDTH  # the table went stale: nobody in range
+
+
 # --- a simulated air -------------------------------------------------------------------------------
 
 LINK_PERIOD_US = 250_000  # how often the simulator republishes the link table
