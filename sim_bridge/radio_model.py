@@ -22,7 +22,6 @@ from dataclasses import dataclass
 from itertools import combinations
 from typing import Iterable, Mapping
 
-from fsw.core.keys import HOMEBASE_SYSID
 from fsw.core.mavlink import Codec, mav
 
 

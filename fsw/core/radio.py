@@ -448,6 +448,10 @@ class RadioRx:
         except RadioError:
             self.malformed += 1
             return []
+        return self.hear(packet, now, links, faults)
+
+    def hear(self, packet: Packet, now: int, links: LinkTable, faults: LinkFaults) -> list[Delivery]:
+        """`receive` of a transmission decoded already (once for every receiver of a process)."""
         tx = packet.tx
         if tx == self.node:
             return []  # our own transmission
@@ -465,7 +469,7 @@ class RadioRx:
                 return []
             packet = packet._replace(payload=payload)
         peer.delivered += 1
-        peer.rx.add(now, len(data))
+        peer.rx.add(now, HEADER.size + len(packet.payload))
         copies = 2 if effect.duplication and rng.random() < effect.duplication else 1
         deliveries = []
         for _ in range(copies):
@@ -726,6 +730,11 @@ class MeshNode:
     def on_air(self, data: bytes, now: int) -> list[bytes]:
         """Hear one transmission; the payloads delivered to this node by `now`."""
         self.rx.receive(data, now, self.links, self.faults)
+        return self.arrivals(now)
+
+    def hear(self, packet: Packet, now: int) -> list[bytes]:
+        """`on_air` of a transmission decoded already."""
+        self.rx.hear(packet, now, self.links, self.faults)
         return self.arrivals(now)
 
     def arrivals(self, now: int) -> list[bytes]:

@@ -20,7 +20,8 @@ from fsw.core.faults import FaultError, FaultTable, decode_table
 from fsw.core.keys import Keys, radio_node_name
 from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.radio import (
-    BROADCAST, HEADER, LinkFaults, LinkStats, LinkTable, MeshNode, encode_link_stats, next_hop_of,
+    BROADCAST, LinkFaults, LinkStats, LinkTable, MeshNode, Packet, RadioError, decode_packet, encode_link_stats,
+    next_hop_of,
 )
 from fsw.core.transport import Inbox, Publisher, Transport
 
@@ -38,12 +39,12 @@ class Air:
         self._fault_tables = Inbox()
         self._pubs: dict[tuple[int, int], Publisher] = {}  # (transmitter, next hop or BROADCAST)
         self._faults_parser = DatagramParser()
-        self.malformed = 0  # packets from other processes too short to carry a mesh header
+        self.malformed = 0  # packets from other processes that are not mesh packets
         self.bad_fault_tables = 0
 
     @property
     def dropped(self) -> int:
-        """What this process's air refused: short packets, bad frames and invalid fault tables."""
+        """What this process's air refused: malformed packets, bad frames and invalid fault tables."""
         return self.malformed + self.bad_fault_tables + self._faults_parser.dropped
 
     def open(self, transport: Transport, keys: Keys) -> None:
@@ -84,12 +85,13 @@ class Air:
         """Put one of `sender`'s packets on the air."""
         hop = next_hop_of(packet)
         if hop != BROADCAST and hop in self._ports:
-            self._ports[hop].heard.append(packet)  # unicast to a node of this process
+            self._ports[hop].heard.append(decode_packet(packet))  # unicast to a node of this process
             return
         if hop == BROADCAST:
+            decoded = decode_packet(packet)  # once for all the process's receivers
             for port in self._ports.values():
                 if port is not sender:
-                    port.heard.append(packet)
+                    port.heard.append(decoded)
         if self._transport is not None:
             self._publisher(sender, hop).put(packet)
 
@@ -107,16 +109,17 @@ class Air:
         tables = self._fault_tables.drain()
         if tables:
             self._take_faults(tables[-1])
-        for packet in self._remote.drain():
-            if len(packet) < HEADER.size:
+        for data in self._remote.drain():
+            try:
+                packet = decode_packet(data)  # once for all the process's receivers
+            except RadioError:
                 self.malformed += 1
                 continue
-            hop = next_hop_of(packet)
-            if hop == BROADCAST:
+            if packet.next_hop == BROADCAST:
                 for port in self._ports.values():
                     port.heard.append(packet)
             else:
-                port = self._ports.get(hop)
+                port = self._ports.get(packet.next_hop)
                 if port is not None:
                     port.heard.append(packet)
 
@@ -132,7 +135,7 @@ class RadioPort:
         self.faults = LinkFaults()
         self.fault_table = FaultTable()
         self.mesh = MeshNode(node_id, seed, self.links, self.faults)
-        self.heard: list[bytes] = []  # transmissions that reached this node, filled by the air
+        self.heard: list[Packet] = []  # transmissions that reached this node (decoded), filled by the air
         self.link_tables = Inbox()  # its share of the propagation table, as the simulator puts it
         self._air = air
         self._links_parser = DatagramParser()
@@ -164,7 +167,7 @@ class RadioPort:
         if self.heard:
             heard, self.heard = self.heard, []
             for packet in heard:
-                delivered += self.mesh.on_air(packet, now)
+                delivered += self.mesh.hear(packet, now)
         delivered += self.mesh.arrivals(now)
         for packet in self.mesh.tick(now):
             self._air.transmit(self, packet)

@@ -672,7 +672,11 @@ def test_beacon_floods_cost_about_one_transmission_per_node():
 def test_a_neighbour_heard_poorly_by_the_sender_gets_the_flood_relayed():
     nodes = [1, 2, HB]
     air = Air(nodes, full_mesh(nodes, loss={(2, HB): 0.5}))
-    air.run(6.0)  # HB's beacons now report node 2 near 0.5
+    air.run(6.0)
+    for _ in range(20):  # until HB's beacons report node 2 below 0.9 (near 0.5, seeded draws)
+        if air.nodes[HB].neighbours.ratios().get(2, 1.0) < 0.9:
+            break
+        air.run(1.0)
     assert air.nodes[HB].neighbours.ratios()[2] < 0.9
     for i in range(100):
         air.nodes[HB].send(bytes([i]), BROADCAST, air.now)

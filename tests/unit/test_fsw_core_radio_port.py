@@ -3,7 +3,7 @@ layer as across processes (links, faults), floods reach every other node, unicas
 
 from fsw.core.faults import BLACKOUT, Fault, FaultTable, encode_table
 from fsw.core.mavlink import Codec
-from fsw.core.radio import BROADCAST, HEADER
+from fsw.core.radio import BROADCAST
 from fsw.core.radio_port import Air, RadioPort
 from tests.unit.test_fsw_core_radio import data, entry
 
@@ -79,7 +79,7 @@ def test_what_arrives_from_other_processes_is_handed_to_its_nodes_and_bad_packet
     air.pump()
     assert (len(p[1].heard), len(p[2].heard)) == (1, 2)
     assert air.malformed == 1 and air.dropped == 1
-    assert len(b"\xa1\x01") < HEADER.size
+    assert p[2].heard[1].dst == 2  # handed over decoded, once for every receiver
 
 
 def test_a_stopped_node_hears_nothing_more():
