@@ -9,7 +9,7 @@ import os
 import sys
 from pathlib import Path
 
-from fsw.core.cli_args import keys_from, name_value, non_negative_float, positive_float
+from fsw.core.cli_args import keys_from, name_value, non_negative_float, positive_float, sysid
 from fsw.core.keys import DEFAULT_SWARM
 from fsw.core.transport import DEFAULT_ENDPOINT
 from fsw.fault import add_parser as add_fault_parser, run as run_fault
@@ -49,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--join", default=None, metavar="ENDPOINT",
                         help="join the running swarm whose router is ENDPOINT (say tcp/ADDR:7447) with Cobot hosts only: "
                              "its simulator, homebase and router fly them, and its ground-control ports reach them")
-    launch.add_argument("--first-sysid", type=_cobot_count(199), default=1, metavar="K",
+    launch.add_argument("--first-sysid", type=sysid, default=1, metavar="K",
                         help="system id of the first Cobot; the others follow (default %(default)s)")
     launch.add_argument("--battery", type=name_value, action="append", default=[], metavar="SYSID=FRACTION", help="initial state of charge of one Cobot, 0..1 (repeatable)")
     launch.add_argument("--no-table", action="store_true", help="print plain status lines instead of redrawing a table")

@@ -222,7 +222,7 @@ class Launcher:
                   f"run folder {self.run_dir}", flush=True)
             for child in self.children:
                 await self._start(child)
-            await self._supervise()
+            await self._supervise([router] if router is not None else [])
         finally:
             await self._stop_all(self.children)  # the children first: they close their sessions on the router
             transport.close()
@@ -254,11 +254,12 @@ class Launcher:
         child.proc = await asyncio.create_subprocess_exec(*child.argv, stdout=out, stderr=out, stdin=asyncio.subprocess.DEVNULL, env=env)
         out.close()
 
-    async def _supervise(self) -> None:
+    async def _supervise(self, also: list[Child]) -> None:
+        """Report exits (of the children and of `also`, the router) and vanished Cobots; draw the table."""
         next_draw = 0.0
         while not self._stop.is_set():
             now = time.monotonic()
-            for child in self.children:
+            for child in [*self.children, *also]:
                 code = child.proc.returncode if child.proc else None
                 if code is not None and not child.exit_reported:
                     self._report_exit(child, code)
@@ -279,7 +280,8 @@ class Launcher:
     def _report_exit(self, child: Child, code: int) -> None:
         child.exit_reported = True
         if not child.cobots:
-            self.views[child.name].alive = False
+            if child.name in self.views:  # the router has no row
+                self.views[child.name].alive = False
             print(f"!! {child.name} exited with status {code}; log: {child.log_path}", flush=True)
             return
         print(f"!! {child.name} exited with status {code} (cobots {', '.join(map(str, child.cobots))}); "

@@ -72,12 +72,12 @@ class SimBridge:
         self.dropped = 0  # actuator frames refused: malformed, or for a Cobot the host does not step
         self.time_usec = 0
         self._wake = threading.Event()  # set by every arrival in `_inbox` (Zenoh's threads)
-        self._inbox = Inbox(keyed=True, wake=self._wake)
+        self._presence = Inbox(keyed=True, wake=self._wake)
         self._answers = Inbox(keyed=True, wake=self._wake)
 
     # --- what arrived (drained by the loop) ----------------------------------------------------
     def _drain(self) -> None:
-        for key, alive in self._inbox.drain():
+        for key, alive in self._presence.drain():
             self._on_presence(key, alive)
         for key, payload in self._answers.drain():
             self._on_actuator(key, payload)
@@ -126,7 +126,7 @@ class SimBridge:
     def run(self, stop: threading.Event) -> int:
         t = self.transport
         t.inbox(self.keys.hil_actuator("*"), into=self._answers)
-        t.presence_inbox(self.keys.hosted("*", "cobot-$*"), self._inbox)
+        t.presence_inbox(self.keys.hosted("*", "cobot-$*"), self._presence)
         t.declare_presence(self.keys.alive(SIM_NODE))
         clock = t.publisher(self.keys.clock)
         links = t.publisher(self.keys.sim_links)

@@ -2,7 +2,7 @@
 program that follows the swarm's time (launcher, homebase, fault command, demo, bench, tests).
 
 The simulator puts SYSTEM_TIME (`time_boot_ms` = simulation time) every fifth step, 50 Hz of
-simulation time. `SimClock` keeps the latest value and counts the ticks; `until` waits in
+simulation time. `SimClock` keeps the latest value; `until` waits in
 simulation time, with a wall-clock bound only to notice a clock that has stopped (a stalled or
 gone simulator), never to time the event itself.
 """
@@ -33,7 +33,6 @@ class SimClock:
 
     def __init__(self, transport: Transport, keys: Keys, on_tick: Callable[[int], None] | None = None):
         self.usec: int | None = None
-        self.ticks = 0
         self._on_tick = on_tick
         self._parser = DatagramParser()
         self._tick = asyncio.Event()
@@ -52,7 +51,6 @@ class SimClock:
         if usec is None:
             return
         self.usec = usec
-        self.ticks += 1
         self._tick.set()
         if self._on_tick is not None:
             self._on_tick(usec)

@@ -130,8 +130,8 @@ def split_frames(data: bytes) -> tuple[list[Frame], int, int]:
             break
         _, _, _, _, seq, system, component, low, high = _V2_HEADER.unpack_from(data, at)
         msg_id = low | high << 16
-        msgtype = mav.mavlink_map.get(msg_id)
-        if msgtype is None or crc16(bytes([msgtype.crc_extra]), crc16(data[at + 1:stop - 2], 0xFFFF)) != _CRC.unpack_from(data, stop - 2)[0]:
+        plan = _plan(msg_id)
+        if plan is None or crc16(plan.wire.crc_extra, crc16(data[at + 1:stop - 2], 0xFFFF)) != _CRC.unpack_from(data, stop - 2)[0]:
             bad += 1
         else:
             frames.append(Frame(msg_id, system, component, seq, data[at + 10:stop - 2], at, stop))
@@ -146,13 +146,11 @@ class _Plan:
     reorder the wire order into declaration order, gather arrays, end strings at their NUL), with
     the per-call bookkeeping done here instead of on every frame."""
 
-    __slots__ = ("msgtype", "unpacker", "size", "crc_extra", "reorder", "arrays", "strings")
+    __slots__ = ("msgtype", "wire", "reorder", "arrays", "strings")
 
     def __init__(self, msgtype):
         self.msgtype = msgtype
-        self.unpacker = msgtype.unpacker
-        self.size = msgtype.unpacker.size
-        self.crc_extra = bytes([msgtype.crc_extra])
+        self.wire = WireFormat(msgtype)
         orders, lengths = msgtype.orders, msgtype.lengths
         self.arrays = sum(lengths) != len(lengths)
         if self.arrays:
@@ -162,7 +160,8 @@ class _Plan:
         self.strings: list[int] | None = None  # declaration indices of char fields, found on first use
 
     def fields(self, payload: bytes) -> list:
-        values = self.unpacker.unpack(payload)
+        """The field values, in declaration order, of a payload as sent (cut or not)."""
+        values = self.wire.values(payload)
         if self.arrays:
             fields = []
             for tip, length in self.reorder:
@@ -181,9 +180,10 @@ class _Plan:
 _PLANS: dict[int, _Plan] = {}
 
 
-def _plan(msg_id: int) -> _Plan:
+def _plan(msg_id: int) -> _Plan | None:
+    """The decode plan of a message id, None for an id the dialect does not know."""
     plan = _PLANS.get(msg_id)
-    if plan is None:
+    if plan is None and msg_id in mav.mavlink_map:
         plan = _PLANS[msg_id] = _Plan(mav.mavlink_map[msg_id])
     return plan
 
@@ -214,17 +214,15 @@ class DatagramParser:
     def _message(self, frame: Frame, data: bytes) -> MAVLinkMessage | None:
         """The message object of a split frame, as the dialect's decode builds it."""
         plan = _plan(frame.msg_id)
-        payload = frame.payload
-        padded = payload + bytes(plan.size - len(payload)) if len(payload) < plan.size else payload[:plan.size]
         try:
-            msg = plan.msgtype(*plan.fields(padded))
+            msg = plan.msgtype(*plan.fields(frame.payload))
         except (struct.error, TypeError, ValueError):
             self.dropped += 1
             return None
         msg._msgbuf = bytearray(data[frame.start:frame.stop])
         msg._payload = msg._msgbuf[6:-2]  # as the dialect's decode sets it
         msg._crc = _CRC.unpack_from(data, frame.stop - 2)[0]
-        msg._header = mav.MAVLink_header(frame.msg_id, 0, 0, len(payload), frame.seq, frame.system, frame.component)
+        msg._header = mav.MAVLink_header(frame.msg_id, 0, 0, len(frame.payload), frame.seq, frame.system, frame.component)
         return msg
 
     def _parse_robust(self, data: bytes) -> list[MAVLinkMessage]:

@@ -23,7 +23,7 @@ from fsw.core.radio import (
     BROADCAST, LinkFaults, LinkStats, LinkTable, MeshNode, Packet, RadioError, decode_packet, encode_link_stats,
     next_hop_of,
 )
-from fsw.core.transport import Inbox, Publisher, Transport
+from fsw.core.transport import Inbox, Latest, Publisher, Transport
 
 log = logging.getLogger("radio")
 
@@ -36,7 +36,7 @@ class Air:
         self._transport: Transport | None = None
         self._keys: Keys | None = None
         self._remote = Inbox()
-        self._fault_tables = Inbox()
+        self._fault_table = Latest()
         self._pubs: dict[tuple[int, int], Publisher] = {}  # (transmitter, next hop or BROADCAST)
         self._faults_parser = DatagramParser()
         self.malformed = 0  # packets from other processes that are not mesh packets
@@ -51,7 +51,7 @@ class Air:
         """Take in what other processes transmit, and the fault table, for every attached node."""
         self._transport, self._keys = transport, keys
         transport.inbox(keys.radio("*"), into=self._remote)
-        transport.inbox(keys.ctl_faults, into=self._fault_tables, remote_only=False)
+        transport.latest(keys.ctl_faults, into=self._fault_table)
         for port in self._ports.values():
             self._subscribe(port)
 
@@ -69,7 +69,7 @@ class Air:
     def _subscribe(self, port: RadioPort) -> None:
         t, keys = self._transport, self._keys
         t.inbox(keys.radio_to("*", port.node_name), into=self._remote)
-        t.inbox(keys.sim_links_of(port.node_name), into=port.link_tables)
+        t.latest(keys.sim_links_of(port.node_name), into=port.link_table)
 
     def _take_faults(self, payload: bytes) -> None:
         try:
@@ -106,9 +106,9 @@ class Air:
     def pump(self) -> None:
         """Hand what other processes transmitted to the nodes it is for, and the latest fault table
         to every node."""
-        tables = self._fault_tables.drain()
-        if tables:
-            self._take_faults(tables[-1])
+        table = self._fault_table.take()
+        if table is not None:
+            self._take_faults(table)
         for data in self._remote.drain():
             try:
                 packet = decode_packet(data)  # once for all the process's receivers
@@ -136,11 +136,11 @@ class RadioPort:
         self.fault_table = FaultTable()
         self.mesh = MeshNode(node_id, seed, self.links, self.faults)
         self.heard: list[Packet] = []  # transmissions that reached this node (decoded), filled by the air
-        self.link_tables = Inbox()  # its share of the propagation table, as the simulator puts it
+        self.link_table = Latest()  # its share of the propagation table, as the simulator last put it
         self._air = air
         self._links_parser = DatagramParser()
         self._now = 0
-        self._described: list[str] = []
+        self._faults_version = self.faults.version
         air.attach(self)
 
     def _take_links(self, payload: bytes) -> None:
@@ -159,9 +159,9 @@ class RadioPort:
         """One step of the radio at simulation time `now`: hear what arrived, transmit what is due;
         returns the payloads (MAVLink frames) delivered to this node."""
         self._now = now
-        tables = self.link_tables.drain()
-        if tables:
-            self._take_links(tables[-1])
+        table = self.link_table.take()
+        if table is not None:
+            self._take_links(table)
         self._air.pump()
         delivered: list[bytes] = []
         if self.heard:
@@ -178,10 +178,10 @@ class RadioPort:
         self._air.detach(self)
 
     def _log_fault_changes(self, now: int) -> None:
-        described = self.faults.describe(now)
-        if described != self._described:
-            log.info("%s: active link faults: %s", self.node_name, "; ".join(described) or "none")
-            self._described = described
+        version = self.faults.version_at(now)
+        if version != self._faults_version:  # a new table, or a fault that ended
+            self._faults_version = version
+            log.info("%s: active link faults: %s", self.node_name, "; ".join(self.faults.describe(now)) or "none")
 
     def stats(self) -> list[LinkStats]:
         return self.mesh.stats(self._now)

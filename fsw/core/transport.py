@@ -105,15 +105,16 @@ class Inbox:
 
 class Latest:
     """The newest payload on a key, a one-slot mailbox: a reader that falls behind skips to the
-    newest instead of queueing. Sets `wake` on every arrival."""
+    newest instead of queueing. Sets `wake`, if given, on every arrival."""
 
-    def __init__(self, wake: threading.Event) -> None:
+    def __init__(self, wake: threading.Event | None = None) -> None:
         self._slot: deque[bytes] = deque(maxlen=1)
         self._wake = wake
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         self._slot.append(sample.payload.to_bytes())
-        self._wake.set()
+        if self._wake is not None:
+            self._wake.set()
 
     def take(self) -> bytes | None:
         try:
@@ -185,9 +186,9 @@ class Transport:
             self._declared.append(self.session.declare_subscriber(key, inbox._on_sample, allowed_origin=origin))
         return inbox
 
-    def latest(self, key: str, wake: threading.Event) -> Latest:
-        """A `Latest` mailbox of the samples on `key`."""
-        latest = Latest(wake)
+    def latest(self, key: str, wake: threading.Event | None = None, into: Latest | None = None) -> Latest:
+        """A `Latest` mailbox (a new one, or `into`) of the samples on `key`, this session's own included."""
+        latest = into if into is not None else Latest(wake)
         self._declared.append(self.session.declare_subscriber(key, latest._on_sample))
         return latest
 

@@ -25,9 +25,10 @@ async def test_silent_cobot_leaves_and_rejoins_the_barrier(swarm):
         # the others go on: simulation time advances without cobot 2
         first = (await node_status("cobot-1")).time_usec
         assert (await node_status("cobot-1")).time_usec > first
+        # counted while it is stopped: once it runs again it may rejoin before any read of the log
+        assert sim_log.read_text().count("cobot 2 joined the lockstep barrier") == 1
     finally:
         os.kill(pid, signal.SIGCONT)
-    assert sim_log.read_text().count("cobot 2 joined the lockstep barrier") == 1
     deadline = time.monotonic() + 10
     while sim_log.read_text().count("cobot 2 joined the lockstep barrier") < 2:
         assert time.monotonic() < deadline, "cobot 2 did not rejoin"

@@ -34,7 +34,7 @@ async def test_ticks_follow_sim_clock_and_bad_frames_are_counted():
     assert clock.usec is None and clock.seconds is None
     on_clock("ss/titan/sim/clock", tick(1500))
     on_clock("ss/titan/sim/clock", tick(1520)[:-1])
-    assert (clock.usec, clock.seconds, clock.ticks, seen) == (1_500_000, 1.5, 1, [1_500_000])
+    assert (clock.usec, clock.seconds, seen) == (1_500_000, 1.5, [1_500_000])
     assert clock.dropped == 1
 
 

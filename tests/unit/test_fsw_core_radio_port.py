@@ -66,7 +66,7 @@ def test_a_fault_table_reaches_every_node_and_cuts_them():
     with_links(p, entry(1, 2))
     table = FaultTable()
     table.add(Fault(BLACKOUT, 2))
-    air._fault_tables._items.append(encode_table(Codec(200, 191), table))
+    air._fault_table._slot.append(encode_table(Codec(200, 191), table))
     p[1].poll(0)
     assert all(port.faults.effect(1, 2, 0).cut for port in p.values())
     assert [f.kind for _, f in p[2].fault_table] == [BLACKOUT]
