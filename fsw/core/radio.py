@@ -90,19 +90,32 @@ def next_hop_of(packet: bytes) -> int:
     return packet[_NEXT_HOP_AT]
 
 
-def encode_beacon(ratios: dict[int, float]) -> bytes:
-    """Count, then (peer, delivery ratio in 1/255) per neighbour, sorted by peer."""
+class Beacon(NamedTuple):
+    """What a beacon says: how well its sender hears each neighbour, and the neighbours it chose
+    to relay its floods (its multipoint relays, `select_relays`)."""
+
+    ratios: dict[int, float]
+    relays: frozenset[int]
+
+
+def encode_beacon(ratios: dict[int, float], relays: Iterable[int] = ()) -> bytes:
+    """Count, then (peer, delivery ratio in 1/255) per neighbour, sorted by peer; then count and
+    the relays, sorted."""
     peers = sorted(ratios)[:255]
-    return bytes([len(peers), *(x for p in peers for x in (p, max(1, min(255, round(ratios[p] * 255)))))])
+    chosen = sorted(relays)[:255]
+    return bytes([len(peers), *(x for p in peers for x in (p, max(1, min(255, round(ratios[p] * 255))))),
+                  len(chosen), *chosen])
 
 
-def decode_beacon(payload: bytes) -> dict[int, float]:
-    if not payload or len(payload) != 1 + 2 * payload[0]:
-        raise RadioError(f"beacon of {len(payload)} bytes does not hold the neighbour count it starts with")
-    ratios = {payload[i]: payload[i + 1] / 255 for i in range(1, len(payload), 2)}
+def decode_beacon(payload: bytes) -> Beacon:
+    n = payload[0] if payload else 0
+    end = 1 + 2 * n
+    if len(payload) <= end or len(payload) != end + 1 + payload[end]:
+        raise RadioError(f"beacon of {len(payload)} bytes does not hold the neighbour and relay counts it gives")
+    ratios = {payload[i]: payload[i + 1] / 255 for i in range(1, end, 2)}
     if 0 in ratios.values():
         raise RadioError("beacon with a neighbour heard with ratio 0")
-    return ratios
+    return Beacon(ratios, frozenset(payload[end + 1:]))
 
 
 # --- the propagation table -------------------------------------------------------------------------
@@ -579,41 +592,92 @@ class NeighbourTable:
     def ratios(self) -> dict[int, float]:
         return {peer: h.ratio() for peer, h in self._heard.items()}
 
+    def ratio(self, peer: int) -> float:
+        h = self._heard.get(peer)
+        return h.ratio() if h is not None else 0.0
+
     def peers(self) -> Iterable[int]:
         return self._heard.keys()
 
 
 class _LinkState:
-    __slots__ = ("seq", "ratios", "time")
+    __slots__ = ("seq", "ratios", "relays", "time")
 
-    def __init__(self, seq: int, ratios: dict[int, float], time: int):
-        self.seq, self.ratios, self.time = seq, ratios, time
+    def __init__(self, seq: int, beacon: Beacon, time: int):
+        self.seq, self.ratios, self.relays, self.time = seq, beacon.ratios, beacon.relays, time
 
 
 class LinkStateDb:
-    """The latest neighbour list every other node flooded in its beacons, forgotten after
-    `timeout_usec` without a refresh (the node is gone or out of reach)."""
+    """The latest beacon of every other node (its neighbour list and its chosen relays), forgotten
+    after `timeout_usec` without a refresh (the node is gone or out of reach)."""
 
     def __init__(self, timeout_usec: int):
         self.timeout_usec = timeout_usec
         self._states: dict[int, _LinkState] = {}
-        self.version = 0  # changes whenever what some node reports does
+        self.version = 0  # changes whenever the neighbours some node reports do
 
-    def update(self, origin: int, seq: int, ratios: dict[int, float], now: int) -> None:
+    def update(self, origin: int, seq: int, beacon: Beacon, now: int) -> None:
         old = self._states.get(origin)
         if old is not None and not _newer(seq, old.seq):
             return
-        self._states[origin] = _LinkState(seq, ratios, now)
-        if old is None or old.ratios != ratios:
+        self._states[origin] = _LinkState(seq, beacon, now)
+        if old is None or old.ratios != beacon.ratios:
             self.version += 1
 
     def reported(self, origin: int) -> dict[int, float]:
         state = self._states.get(origin)
         return state.ratios if state is not None else {}
 
+    def relays(self, origin: int) -> frozenset[int]:
+        state = self._states.get(origin)
+        return state.relays if state is not None else frozenset()
+
     def prune(self, now: int) -> None:
         if _prune(self._states, now - self.timeout_usec):
             self.version += 1
+
+
+def _poor(ratio: float) -> bool:
+    """Below RELAY_RATIO, allowing for the 1/255 steps a beacon carries ratios in."""
+    return ratio < RELAY_RATIO - 0.5 / 255
+
+
+def select_relays(node: int, heard: dict[int, float], reported) -> frozenset[int]:
+    """The neighbours that must relay `node`'s floods (multipoint relays, RFC 3626 section 8.3.1,
+    with lossy links): together they reach every two-hop neighbour, and, heard at least at
+    RELAY_RATIO, every neighbour whose link with `node` is poor either way (it may miss a flood).
+
+    `heard`: how well `node` hears each neighbour; `reported(n)`: n's beacon ratios. Candidates
+    are the neighbours that report hearing `node`. Those that alone reach some target are taken
+    first, then, greedily, the one reaching most targets still missed (ties: the better link,
+    then the lower number), as OLSR does. Where every node hears every other well, no relay."""
+    candidates = {n: reported(n) for n in heard if reported(n).get(node)}
+    targets: set[int] = set()
+    for n, ratio in heard.items():
+        back = reported(n).get(node, 0.0)
+        if not back or _poor(min(ratio, back)):
+            targets.add(n)
+    for ratios in candidates.values():
+        targets.update(t for t in ratios if t != node and t not in heard)
+    reach = {c: {t for t in targets if t != c and t in ratios and (t not in heard or not _poor(ratios[t]))}
+             for c, ratios in candidates.items()}
+    missed = set().union(*reach.values()) if reach else set()
+    chosen: set[int] = set()
+    for t in sorted(missed):
+        covering = [c for c, r in reach.items() if t in r]
+        if len(covering) == 1:
+            chosen.add(covering[0])
+    for c in chosen:
+        missed -= reach[c]
+
+    def quality(c: int) -> float:
+        return min(heard[c], candidates[c][node])
+
+    while missed:
+        best = max(reach, key=lambda c: (len(reach[c] & missed), quality(c), -c))
+        chosen.add(best)
+        missed -= reach[best]
+    return frozenset(chosen)
 
 
 class Router:
@@ -622,7 +686,9 @@ class Router:
     A link is an edge only when each end reports hearing the other (no acknowledgements travel,
     but a route must work both ways). Routes are recomputed only after a table changed, and, asked
     with the time, at most once per `min_interval_usec` while a route to the destination exists:
-    among 48 nodes some ratio changes with nearly every beacon, and each Dijkstra costs O(N^2)."""
+    among 48 nodes some ratio changes with nearly every beacon, and each Dijkstra costs O(N^2).
+    A neighbour on a link of ETX <= 2 is its own next hop without a search: every path of two
+    hops or more costs at least 2."""
 
     def __init__(self, node: int, neighbours: NeighbourTable, lsdb: LinkStateDb, min_interval_usec: int = 0):
         self.node = node
@@ -634,6 +700,8 @@ class Router:
         self._computed_at = -math.inf
 
     def next_hop(self, dst: int, now: int | None = None) -> int | None:
+        if self.neighbours.ratio(dst) * self.lsdb.reported(dst).get(self.node, 0.0) >= 0.5:
+            return dst
         versions = (self.neighbours.version, self.lsdb.version)
         if versions != self._versions and (now is None or dst not in self._next
                                            or now - self._computed_at >= self.min_interval_usec):
@@ -675,7 +743,7 @@ MAX_HOPS = 16
 # A neighbour or link state not refreshed for this many beacon periods is gone (checked at each beacon).
 EXPIRY_BEACONS = 4
 ROUTE_INTERVAL_US = 500_000  # routes follow the link state at most this often (half a beacon period)
-RELAY_RATIO = 0.75  # a neighbour that a flood's transmitter hears below this may have missed it
+RELAY_RATIO = 0.75  # a neighbour heard below this (either way) may miss a flood: relays must cover it
 
 
 @dataclass
@@ -694,8 +762,8 @@ class MeshNode:
     DATA rules: unicast (next_hop a node) is relayed by that node toward dst with ttl - 1; a node
     with no route to dst yet sends straight to dst if it hears dst, else floods. A flood (next_hop
     BROADCAST: dst BROADCAST, or no route known yet) is relayed at most once by a node, while
-    ttl > 0 and only where it can reach more (`_relay_reaches_more`), and delivered where dst
-    matches. Floods are suppressed by (kind, origin, seq); unicast
+    ttl > 0 and only by the relays its transmitter chose (`select_relays`, named in its beacons),
+    and delivered where dst matches. Floods are suppressed by (kind, origin, seq); unicast
     is not, so a DUPLICATION fault on a route reaches the application as it would by radio.
     BEACONs go out every `beacon_period_usec` and are flooded to build every node's link state."""
 
@@ -718,6 +786,7 @@ class MeshNode:
         self.max_hops = max_hops
         self._seq = {DATA: 0, BEACON: 0}
         self._next_beacon = -math.inf
+        self.relays: frozenset[int] = frozenset()  # the neighbours chosen to relay this node's floods
         self._rate_key: tuple | None = None
         self._rate = NOMINAL_BANDWIDTH
 
@@ -752,8 +821,10 @@ class MeshNode:
             self._next_beacon = now + self.beacon_period_usec
             self.neighbours.prune(now)
             self.lsdb.prune(now)
+            ratios = self.neighbours.ratios()
+            self.relays = select_relays(self.node, ratios, self.lsdb.reported)
             beacon = Packet(BEACON, self.node, BROADCAST, self.node, BROADCAST, self._next_seq(BEACON),
-                            self.max_hops, encode_beacon(self.neighbours.ratios()))
+                            self.max_hops, encode_beacon(ratios, self.relays))
             self.tx.enqueue(encode_packet(beacon), now, control=True)
         if not self.tx.queued:
             return []  # most steps: the rate (a look at every link) is not needed
@@ -809,7 +880,7 @@ class MeshNode:
     def _on_flood(self, p: Packet, now: int) -> bytes | None:
         if not self._first(p, now):
             return None
-        if p.dst != self.node and p.ttl and self._relay_reaches_more(p.tx):
+        if p.dst != self.node and p.ttl and self._chosen_by(p.tx):
             self._relay(p, BROADCAST, now)
         return p.payload if p.dst in (BROADCAST, self.node) else None
 
@@ -819,24 +890,19 @@ class MeshNode:
         if not self._first(p, now):
             return
         try:
-            ratios = decode_beacon(p.payload)
+            beacon = decode_beacon(p.payload)
         except RadioError:
             self.counters.bad_beacons += 1
             return
-        self.lsdb.update(p.src, p.seq, ratios, now)
-        if p.ttl and self._relay_reaches_more(p.tx):
+        self.lsdb.update(p.src, p.seq, beacon, now)
+        if p.ttl and self._chosen_by(p.tx):
             self._relay(p, BROADCAST, now, control=True)
 
-    def _relay_reaches_more(self, tx: int) -> bool:
-        """Self-pruning flooding: relay a flood heard from `tx` only if a neighbour of ours is not
-        in `tx`'s last beacon, or `tx` hears it below RELAY_RATIO (links are alike both ways, so
-        that neighbour may have missed `tx` too). Where every node hears every other, a flood costs
-        N transmissions instead of N^2; along a chain, or around a lossy link, relays still relay.
-        A node that has heard no neighbour but `tx` cannot tell who would miss it (it has just
-        started, or it ends a chain), and relays."""
-        others = [peer for peer in self.neighbours.peers() if peer != tx]
-        reported = self.lsdb.reported(tx)
-        return not others or any(reported.get(peer, 0.0) < RELAY_RATIO for peer in others)
+    def _chosen_by(self, tx: int) -> bool:
+        """Whether `tx` named this node among the relays of its floods in its last beacon. Where
+        every node hears every other a flood costs one transmission instead of N; along a chain,
+        or around a lossy link, the relays that reach the others relay."""
+        return self.node in self.lsdb.relays(tx)
 
     def _first(self, p: Packet, now: int) -> bool:
         if self.seen.first((p.kind, p.src, p.seq), now):

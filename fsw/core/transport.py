@@ -112,7 +112,10 @@ class Latest:
         self._wake = wake
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
-        self._slot.append(sample.payload.to_bytes())
+        self.put(sample.payload.to_bytes())
+
+    def put(self, payload: bytes) -> None:
+        self._slot.append(payload)
         if self._wake is not None:
             self._wake.set()
 

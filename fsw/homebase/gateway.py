@@ -8,6 +8,13 @@ parsed, malformed ones counted and dropped, and the valid frames go out on the h
 link and to the GCS link. API links open for the Cobots the swarm starts with and for every
 Cobot that joins later (a host on another machine). A link that answered from another address
 (a ground station on another port or host) is answered there from then on.
+
+A frame that reaches the ground side from one of the swarm's own systems is the swarm's own
+telemetry come back, and is counted and dropped, never relayed again: PX4's port layout makes
+that happen beyond ten Cobots (instance 10's API link sends to 14550, where the GCS link's
+ground station listens, and may echo) and beyond forty (instance i + 40's API link sends to
+14580 + i, which is instance i's API link itself); relayed, each such frame would go to every
+Cobot as a broadcast.
 """
 
 from __future__ import annotations
@@ -16,6 +23,7 @@ import asyncio
 import logging
 from typing import Callable, Container, Iterable
 
+from fsw.core.keys import HOMEBASE_SYSID
 from fsw.core.mavlink import DatagramParser, MAVLinkMessage, frame_target
 from fsw.core.radio import BROADCAST
 
@@ -84,11 +92,12 @@ class Gateway:
         self.api: dict[int, UdpLink] = {}
         self.cobots: set[int] = set()  # the Cobots known to be in the swarm
         self.gcs: UdpLink | None = None
+        self.looped = 0  # frames from the swarm's own systems that came back from the ground side
 
     async def open(self, cobots: Iterable[int]) -> None:
         """The GCS link and the API links of `cobots` (system ids)."""
         loop = asyncio.get_running_loop()
-        self.gcs = UdpLink("gcs", (self.remote_host, GCS_REMOTE_PORT + self.port_offset), self._from_ground)
+        self.gcs = UdpLink("gcs", (self.remote_host, GCS_REMOTE_PORT + self.port_offset), self.from_ground)
         await loop.create_datagram_endpoint(lambda: self.gcs, local_addr=(self.bind_host, GCS_LOCAL_PORT + self.port_offset))
         for sysid in cobots:
             await self.add_cobot(sysid)
@@ -101,14 +110,21 @@ class Gateway:
         if sysid in self.api:
             return
         i = sysid - 1
-        link = UdpLink(f"api-{i}", (self.remote_host, API_REMOTE_BASE + i + self.port_offset), self._from_ground)
+        link = UdpLink(f"api-{i}", (self.remote_host, API_REMOTE_BASE + i + self.port_offset), self.from_ground)
         await asyncio.get_running_loop().create_datagram_endpoint(
             lambda: link, local_addr=(self.bind_host, API_LOCAL_BASE + i + self.port_offset))
         self.api[sysid] = link
 
-    def _from_ground(self, link: UdpLink, msgs: list[MAVLinkMessage]) -> None:
+    def from_ground(self, link: UdpLink, msgs: list[MAVLinkMessage]) -> None:
         by_dst: dict[int, list[bytes]] = {}
         for msg in msgs:
+            source = msg.get_srcSystem()
+            if source in self.cobots or source == HOMEBASE_SYSID:
+                if not self.looped:
+                    log.warning("%s: frames of system %d came back from the ground side: dropped (counted)",
+                                link.name, source)
+                self.looped += 1
+                continue
             dst = radio_destination(msg, self.cobots)
             if dst is not None:
                 by_dst.setdefault(dst, []).append(msg.get_msgbuf())
@@ -129,7 +145,7 @@ class Gateway:
     @property
     def dropped(self) -> int:
         links = list(self.api.values()) + ([self.gcs] if self.gcs else [])
-        return sum(link.parser.dropped for link in links)
+        return sum(link.parser.dropped for link in links) + self.looped
 
     def close(self) -> None:
         for link in self.api.values():

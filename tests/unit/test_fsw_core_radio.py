@@ -12,9 +12,9 @@ from fsw.core.faults import (
 )
 from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.radio import (
-    BEACON, BROADCAST, DATA, HEADER, MAGIC, NOMINAL_BANDWIDTH, LinkFaults, LinkStateDb, LinkTable, MeshNode,
+    BEACON, BROADCAST, DATA, Beacon, HEADER, MAGIC, NOMINAL_BANDWIDTH, LinkFaults, LinkStateDb, LinkTable, MeshNode,
     NeighbourTable, Packet, RadioError, RadioRx, RadioTx, Router, SeenSet, channel_rate, decode_beacon, decode_packet,
-    encode_beacon, encode_link_stats, encode_packet, flip_bits, next_hop_of,
+    encode_beacon, encode_link_stats, encode_packet, flip_bits, next_hop_of, select_relays,
 )
 
 HB = 200  # the homebase's radio node
@@ -98,13 +98,14 @@ def test_malformed_packet_is_counted_never_raised():
 
 def test_beacon_round_trip():
     ratios = {3: 1.0, 1: 0.5, 200: 1 / 255}
-    decoded = decode_beacon(encode_beacon(ratios))
-    assert list(decoded) == [1, 3, 200]
-    assert decoded == pytest.approx(ratios, abs=0.5 / 255)
-    assert decode_beacon(encode_beacon({})) == {}
+    decoded = decode_beacon(encode_beacon(ratios, relays=[3, 1]))
+    assert list(decoded.ratios) == [1, 3, 200]
+    assert decoded.ratios == pytest.approx(ratios, abs=0.5 / 255)
+    assert decoded.relays == {1, 3}
+    assert decode_beacon(encode_beacon({})) == ({}, frozenset())
 
 
-@pytest.mark.parametrize("payload", [b"", b"\x02\x01\xff", b"\x01\x01\x00"])
+@pytest.mark.parametrize("payload", [b"", b"\x00", b"\x02\x01\xff\x00", b"\x01\x01\x00\x00", b"\x00\x02\x01"])
 def test_malformed_beacons(payload):
     with pytest.raises(RadioError):
         decode_beacon(payload)
@@ -410,8 +411,13 @@ def transmitted(node, now):
     return [p for p in map(decode_packet, node.tick(now)) if p.kind == DATA]
 
 
+def beacon_of(node, ratios, relays=(), seq=0):
+    return encode_packet(Packet(BEACON, node, BROADCAST, node, BROADCAST, seq, 8, encode_beacon(ratios, relays)))
+
+
 def test_flood_is_delivered_and_relayed_once():
     m = mesh(2, entry(1, 2), entry(2, 3))
+    m.on_air(beacon_of(1, {2: 1.0}, relays=[2]), 0)  # 1 chose 2 to relay its floods
     flood = data(tx=1, dst=BROADCAST, seq=7, ttl=3, payload=b"hello")
     assert m.on_air(flood, 0) == [b"hello"]
     assert m.on_air(flood, 10) == []
@@ -421,8 +427,17 @@ def test_flood_is_delivered_and_relayed_once():
     assert m.on_air(data(tx=3, src=1, dst=BROADCAST, seq=8, ttl=2, payload=b"next"), 20) == [b"next"]
 
 
+def test_a_flood_is_relayed_only_by_the_relays_its_transmitter_chose():
+    m = mesh(2, entry(1, 2), entry(2, 3))
+    assert m.on_air(data(tx=1, dst=BROADCAST, seq=1, payload=b"a"), 0) == [b"a"]  # 1 chose nobody yet
+    m.on_air(beacon_of(1, {2: 1.0}, relays=[3]), 10)
+    assert m.on_air(data(tx=1, dst=BROADCAST, seq=2, payload=b"b"), 20) == [b"b"]
+    assert transmitted(m, 100_000) == []
+
+
 def test_flood_at_ttl_zero_is_delivered_not_relayed():
     m = mesh(2, entry(1, 2), entry(2, 3))
+    m.on_air(beacon_of(1, {2: 1.0}, relays=[2]), 0)
     assert m.on_air(data(tx=1, dst=BROADCAST, ttl=0, payload=b"last"), 0) == [b"last"]
     assert transmitted(m, 100_000) == []
 
@@ -492,8 +507,8 @@ def test_neighbour_ratio_from_beacon_gaps():
 def test_neighbours_and_link_states_expire():
     table, lsdb = NeighbourTable(timeout_usec=1000), LinkStateDb(timeout_usec=1000)
     table.heard(5, 0, 0)
-    lsdb.update(5, 0, {1: 1.0}, 0)
-    lsdb.update(5, 0xFFFF, {1: 0.5}, 10)  # older than 0: ignored
+    lsdb.update(5, 0, Beacon({1: 1.0}, frozenset()), 0)
+    lsdb.update(5, 0xFFFF, Beacon({1: 0.5}, frozenset()), 10)  # older than 0: ignored
     assert lsdb.reported(5) == {1: 1.0}
     versions = table.version, lsdb.version
     table.prune(1000)
@@ -508,30 +523,44 @@ def test_router_prefers_the_lower_etx_and_needs_both_directions():
         neighbours.heard(2, seq, 0)
         if seq % 2:
             neighbours.heard(3, seq, 0)  # half of 3's beacons arrive
-    lsdb.update(2, 0, {1: 1.0, 3: 1.0, 4: 1.0}, 0)
-    lsdb.update(3, 0, {1: 0.5, 2: 1.0}, 0)
-    lsdb.update(4, 0, {3: 1.0}, 0)  # 2 hears 4, but 4 does not hear 2
+    lsdb.update(2, 0, Beacon({1: 1.0, 3: 1.0, 4: 1.0}, frozenset()), 0)
+    lsdb.update(3, 0, Beacon({1: 0.5, 2: 1.0}, frozenset()), 0)
+    lsdb.update(4, 0, Beacon({3: 1.0}, frozenset()), 0)  # 2 hears 4, but 4 does not hear 2
     router = Router(1, neighbours, lsdb)
     assert router.next_hop(3) == 2  # ETX 2 through 2, about 1 / (0.5 * 0.5) direct
     assert router.next_hop(4) is None
-    lsdb.update(4, 1, {2: 1.0, 3: 1.0}, 0)
+    lsdb.update(4, 1, Beacon({2: 1.0, 3: 1.0}, frozenset()), 0)
     assert router.next_hop(4) == 2
-    lsdb.update(2, 1, {1: 1.0, 3: 1.0}, 0)
+    lsdb.update(2, 1, Beacon({1: 1.0, 3: 1.0}, frozenset()), 0)
     assert router.next_hop(4) is None  # recomputed when a link state changed
 
 
 def test_asked_with_the_time_routes_follow_the_link_state_at_most_every_interval():
     neighbours, lsdb = NeighbourTable(10**9), LinkStateDb(10**9)
     neighbours.heard(2, 0, 0)
-    lsdb.update(2, 0, {1: 1.0, 3: 1.0}, 0)
-    lsdb.update(3, 0, {2: 1.0}, 0)
+    lsdb.update(2, 0, Beacon({1: 1.0, 3: 1.0}, frozenset()), 0)
+    lsdb.update(3, 0, Beacon({2: 1.0}, frozenset()), 0)
     router = Router(1, neighbours, lsdb, min_interval_usec=500_000)
     assert router.next_hop(3, 0) == 2
-    lsdb.update(2, 1, {1: 1.0}, 0)  # 2 no longer hears 3
+    lsdb.update(2, 1, Beacon({1: 1.0}, frozenset()), 0)  # 2 no longer hears 3
     assert router.next_hop(3, 100_000) == 2  # within the interval: the last routes stand
     assert router.next_hop(3, 500_000) is None  # then they follow the link state
-    lsdb.update(2, 2, {1: 1.0, 3: 1.0}, 0)
+    lsdb.update(2, 2, Beacon({1: 1.0, 3: 1.0}, frozenset()), 0)
     assert router.next_hop(3, 510_000) == 2  # no route to it: looked for at once
+
+
+def test_a_neighbour_on_a_good_link_is_its_own_next_hop_without_a_search(monkeypatch):
+    neighbours, lsdb = NeighbourTable(10**9), LinkStateDb(10**9)
+    neighbours.heard(2, 0, 0)
+    lsdb.update(2, 0, Beacon({1: 0.5}, frozenset()), 0)  # ETX 2: no path of two hops is shorter
+    router = Router(1, neighbours, lsdb)
+    monkeypatch.setattr(router, "_compute", lambda: pytest.fail("searched"))
+    assert router.next_hop(2, 0) == 2
+    monkeypatch.undo()
+    lsdb.update(2, 1, Beacon({1: 0.4, 3: 1.0}, frozenset()), 0)
+    lsdb.update(3, 0, Beacon({1: 1.0, 2: 1.0}, frozenset()), 0)
+    neighbours.heard(3, 0, 0)
+    assert router.next_hop(2, 0) == 3  # ETX 2.5 direct: searched, 2 through 3
 
 
 def test_without_a_route_a_node_heard_directly_gets_unicast_not_a_flood():
@@ -626,7 +655,8 @@ def test_chain_routes_through_neighbours_and_back():
 
 def test_broadcast_reaches_every_node_once():
     air = Air([HB, 1, 2, 3, 4], CHAIN)
-    air.nodes[HB].send(b"to all", BROADCAST, 0)
+    air.run(3.0)  # beacons have named the relays
+    air.nodes[HB].send(b"to all", BROADCAST, air.now)
     air.run(0.5)
     assert all(air.payloads(n) == [b"to all"] for n in (1, 2, 3, 4))
     assert air.payloads(HB) == []
@@ -654,7 +684,7 @@ def test_along_a_chain_every_relay_relays():
     air.nodes[HB].send(b"to all", BROADCAST, air.now)
     air.run(0.2)
     assert air.payloads(4) == [b"to all"]
-    assert [p.tx for _, p in air.transmissions if p.payload == b"to all"] == [HB, 1, 2, 3, 4]  # 4 ends the chain
+    assert [p.tx for _, p in air.transmissions if p.payload == b"to all"] == [HB, 1, 2, 3]  # 4 ends the chain
 
 
 def test_beacon_floods_cost_about_one_transmission_per_node():
@@ -683,6 +713,32 @@ def test_a_neighbour_heard_poorly_by_the_sender_gets_the_flood_relayed():
         air.run(0.02)
     assert len(air.payloads(2)) >= 97  # half direct, the rest relayed by node 1 (1 % of that lost)
     assert len(set(air.payloads(2))) == len(air.payloads(2))  # each once
+
+
+def test_no_relays_where_every_node_hears_every_other_well():
+    heard = {2: 1.0, 3: 0.9, 4: 1.0}
+    reports = {2: {1: 1.0, 3: 1.0, 4: 1.0}, 3: {1: 1.0, 2: 1.0, 4: 0.8}, 4: {1: 1.0, 2: 1.0, 3: 1.0}}
+    assert select_relays(1, heard, lambda n: reports.get(n, {})) == frozenset()
+
+
+def test_relays_reach_every_two_hop_neighbour_with_as_few_as_possible():
+    heard = {2: 1.0, 3: 1.0, 4: 1.0}
+    reports = {2: {1: 1.0, 5: 1.0}, 3: {1: 1.0, 5: 1.0, 6: 1.0, 7: 1.0}, 4: {1: 1.0, 8: 0.3},
+               5: {2: 1.0, 3: 1.0}}
+    # 4 alone reaches 8 (however poorly); 3 then reaches 5, 6 and 7, so 2 is not needed
+    assert select_relays(1, heard, lambda n: reports.get(n, {})) == {3, 4}
+
+
+def test_a_neighbour_on_a_poor_link_gets_a_relay_that_hears_it_well():
+    heard = {2: 1.0, 3: 0.5, 4: 1.0}
+    reports = {2: {1: 1.0, 3: 0.6, 4: 1.0}, 3: {1: 0.5, 2: 0.6, 4: 1.0}, 4: {1: 1.0, 2: 1.0, 3: 1.0}}
+    assert select_relays(1, heard, lambda n: reports.get(n, {})) == {4}  # 2 hears 3 poorly too
+
+
+def test_a_neighbour_that_does_not_report_this_node_is_no_relay_but_is_covered():
+    heard = {2: 1.0, 3: 1.0}
+    reports = {2: {1: 1.0, 3: 1.0}, 3: {2: 1.0}}  # 3's beacons do not list 1 (yet)
+    assert select_relays(1, heard, lambda n: reports.get(n, {})) == {2}
 
 
 def test_route_changes_when_a_relay_moves_away():

@@ -1,0 +1,128 @@
+"""CPU per Cobot-step of the swarm's own work, in one process, with no transport.
+
+The simulator's per-step work (sense, HIL encode and batch, actuator decode, forces, pybullet, the
+propagation table), a Cobot host stepping N Cobots (HIL decode, flight software, HIL encode) and
+its after-step work (radio, telemetry, logs), and the homebase's radio node on the same air: what
+`launch` runs, without Zenoh between the pieces. It shows where a step's CPU goes and what the
+process model adds on top (compare with `bench/lockstep_rtf.py`). `--profile` prints the top of
+a cProfile of the run. This is a benchmark, not a test: it prints numbers and asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import sys
+import time
+
+from fsw.core.geo import GeoOrigin
+from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID
+from fsw.core.mavlink import Codec
+from fsw.core.params import ParamStore
+from fsw.core.radio_port import RadioPort
+from fsw.cobot.host import CobotHost
+from hil.contract import actuator_answers, encode_batch, encode_step
+from sim_bridge.airframe import Airframe
+from sim_bridge.bridge import spawn_point
+from sim_bridge.params import ALL as SIM_PARAMS
+from sim_bridge.radio_links import RadioLinks
+from sim_bridge.radio_model import RadioModel, encode_link_frames, node_shares
+from sim_bridge.scene import build_scene
+from sim_bridge.vehicle import SimVehicle
+
+
+class InProcessSwarm:
+    def __init__(self, cobots: int):
+        p = self.p = ParamStore(SIM_PARAMS)
+        self.dt_usec = int(round(1e6 / p["SIM_RATE"]))
+        self.dt = self.dt_usec * 1e-6
+        scene = build_scene(p, self.dt)
+        self.world = scene.world
+        af = Airframe.from_params(p)
+        origin = GeoOrigin(p["SIM_ORIGIN_LAT"], p["SIM_ORIGIN_LON"], p["SIM_ORIGIN_ALT"])
+        self.vehicles = {}
+        for sysid in range(1, cobots + 1):
+            east, north = spawn_point(sysid)
+            z = scene.terrain.height_at(east, north) + af.size[2] / 2 + 0.01
+            self.vehicles[sysid] = SimVehicle(sysid, self.world, af, p, origin, (east, north, z), 1.0)
+        antenna = (0.0, 0.0, scene.terrain.height_at(0.0, 0.0) + p["SIM_RADIO_HB_H"])
+        self.radio = RadioLinks(self.world, RadioModel(p), scene.cave, antenna, af.size[2] / 2)
+        self.links_period_usec = int(round(p["SIM_RADIO_PERIOD"] * 1e6))
+        self.codec = Codec(250, 0)
+        self.host = CobotHost(list(self.vehicles))
+        self.homebase = RadioPort(HOMEBASE_NODE, HOMEBASE_SYSID, HOMEBASE_SYSID, self.host.air)
+        self.ports = {sysid: cobot.radio for sysid, cobot in self.host.cobots.items()}
+        self.ports[HOMEBASE_SYSID] = self.homebase
+        self.time_usec = 0
+        self._next_links = 0
+        self.cpu = {"sim": 0.0, "host step": 0.0, "host after-step": 0.0, "homebase radio": 0.0}
+
+    def step(self) -> None:
+        clock, cpu = time.process_time, self.cpu
+        t0 = clock()
+        batch = encode_batch((sysid, encode_step(self.codec, v.sense(self.time_usec, self.dt)))
+                             for sysid, v in self.vehicles.items())
+        t1 = clock()
+        answer = self.host.step(batch)
+        t2 = clock()
+        answers, _ = actuator_answers(answer)
+        for sysid, _, controls, armed in answers:
+            self.vehicles[sysid].set_controls(controls, armed)
+        for vehicle in self.vehicles.values():
+            vehicle.apply_controls(self.dt)
+        if self.time_usec >= self._next_links:
+            self._next_links += self.links_period_usec
+            self._publish_links()
+        self.world.step()
+        t3 = clock()
+        self.host.after_step()
+        t4 = clock()
+        self.homebase.poll(self.time_usec)
+        t5 = clock()
+        cpu["sim"] += (t1 - t0) + (t3 - t2)
+        cpu["host step"] += t2 - t1
+        cpu["host after-step"] += t4 - t3
+        cpu["homebase radio"] += t5 - t4
+        self.time_usec += self.dt_usec
+
+    def _publish_links(self) -> None:
+        bodies = {sysid: v.state[0] for sysid, v in self.vehicles.items()}
+        frames = encode_link_frames(self.codec, self.time_usec, self.radio.table(bodies))
+        for node, share in node_shares(frames, self.ports).items():
+            self.ports[node].link_table.put(share)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cobots", type=int, default=48)
+    parser.add_argument("--warmup", type=float, default=5.0, help="simulated seconds before measuring")
+    parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds measured")
+    parser.add_argument("--profile", action="store_true", help="print the top of a cProfile of the measured run")
+    args = parser.parse_args()
+    swarm = InProcessSwarm(args.cobots)
+    while swarm.time_usec < args.warmup * 1e6:
+        swarm.step()
+    swarm.cpu = dict.fromkeys(swarm.cpu, 0.0)
+    steps = int(args.seconds * 1e6 / swarm.dt_usec)
+    profiler = cProfile.Profile() if args.profile else None
+    wall = time.monotonic()
+    if profiler:
+        profiler.enable()
+    for _ in range(steps):
+        swarm.step()
+    if profiler:
+        profiler.disable()
+    wall = time.monotonic() - wall
+    cobot_steps = steps * args.cobots
+    print(f"{args.cobots} Cobots, {args.seconds:.0f} simulated s: {args.seconds / wall:.2f} x real time in one process")
+    for part, seconds in swarm.cpu.items():
+        print(f"  {part:<16} {seconds / cobot_steps * 1e6:7.1f} us per Cobot-step")
+    print(f"  {'total':<16} {sum(swarm.cpu.values()) / cobot_steps * 1e6:7.1f} us per Cobot-step")
+    if profiler:
+        pstats.Stats(profiler).sort_stats("tottime").print_stats(30)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
