@@ -13,7 +13,7 @@ import math
 from fsw.core.geo import GeoOrigin
 from fsw.core.params import ParamStore
 from fsw.core.rotation import (
-    Vec, cross, dot, enu_flu_to_ned_frd, enu_to_ned, flu_to_frd, norm, q_rotate, q_rotate_inv,
+    Vec, enu_flu_to_ned_frd, enu_to_ned, flu_to_frd, norm, q_rotate, q_rotate_inv,
 )
 from hil.contract import BatteryReading, SensorStep, TruthState
 from sim_bridge.airframe import Airframe, avionics_power
@@ -22,6 +22,7 @@ from sim_bridge.sensors import SensorSuite
 from sim_bridge.world import World
 
 MOTORS = 4
+STOPPED_RAD_S = 1e-3  # a motor commanded off that has slowed below this has stopped
 
 
 class SimVehicle:
@@ -58,35 +59,34 @@ class SimVehicle:
         pos, q_enu_flu, vel, _ = self.state
         voltage = self.battery.voltage
         alpha = min(dt / af.tau_motor, 1.0)
-        force_b = [0.0, 0.0, 0.0]  # FLU body
-        torque_b = [0.0, 0.0, 0.0]
         vel_b = q_rotate_inv(q_enu_flu, vel)  # FLU
-        power = 0.0
+        axial = vel_b[2]  # climbing along the thrust axis: air enters the disk from above
+        edgewise = math.hypot(vel_b[0], vel_b[1])
+        thrust = tx = ty = tz = power = 0.0  # FLU body
+        omega, controls = self.omega, self.controls
         for i in range(MOTORS):
-            target = af.motor_speed(self.controls[i], voltage)
-            w = self.omega[i] + (target - self.omega[i]) * alpha
-            self.omega[i] = w
+            target = af.motor_speed(controls[i], voltage)
+            w = omega[i] + (target - omega[i]) * alpha
+            if w < STOPPED_RAD_S and target == 0.0:
+                w = 0.0
+            omega[i] = w
+            if w == 0.0:
+                continue
             f = af.k_t * w * w
             x_frd, y_frd = af.rotor_xy[i]
-            arm = (x_frd, -y_frd, 0.0)  # FLU position of the rotor
-            force_b[2] += f
-            t = cross(arm, (0.0, 0.0, f))
-            torque_b[0] += t[0]
-            torque_b[1] += t[1]
-            torque_b[2] -= af.spin[i] * af.k_tau * f  # FRD z is down, FLU z is up
-            axial = vel_b[2]  # climbing along the thrust axis: air enters the disk from above
-            edgewise = math.hypot(vel_b[0], vel_b[1])
+            thrust += f
+            tx -= y_frd * f  # the rotor at FLU (x, -y, 0) pushing up along z
+            ty -= x_frd * f
+            tz -= af.spin[i] * af.k_tau * f  # FRD z is down, FLU z is up
             power += af.rotor_power(f, axial, edgewise)
         speed = norm(vel)
         drag_w: Vec = (0.0, 0.0, 0.0)
         if speed > 1e-6:
-            sin_alpha = dot(vel_b, (0.0, 0.0, 1.0)) / speed
-            k = -0.5 * af.cd * af.rho * af.drag_area(sin_alpha) * speed
+            k = -0.5 * af.cd * af.rho * af.drag_area(vel_b[2] / speed) * speed
             drag_w = (k * vel[0], k * vel[1], k * vel[2])
-        thrust_w = q_rotate(q_enu_flu, tuple(force_b))
+        thrust_w = q_rotate(q_enu_flu, (0.0, 0.0, thrust))
         force_w = (thrust_w[0] + drag_w[0], thrust_w[1] + drag_w[1], thrust_w[2] + drag_w[2])
-        torque_w = q_rotate(q_enu_flu, tuple(torque_b))
-        self.world.apply(self.body, pos, force_w, torque_w)
+        self.world.apply(self.body, pos, force_w, q_rotate(q_enu_flu, (tx, ty, tz)))
         self.rotor_power = power
         self.battery.draw(power + self.avionics_w, dt)
 

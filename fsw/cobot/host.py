@@ -57,8 +57,10 @@ class CobotHost:
         self.bad_batches = 0
         self.strays = 0  # batch entries for a Cobot not (or no longer) hosted here
         self._stepped: list[CobotNode] = []
+        self._logging: dict[int, logging_as] = {}  # per Cobot, entered around all its work
         for sysid in sysids:
-            with logging_as(cobot_node(sysid)):
+            as_cobot = self._logging[sysid] = logging_as(cobot_node(sysid))
+            with as_cobot:
                 self.cobots[sysid] = make_cobot(sysid, cobot_params(sysid, run_dir), self.air, run_dir)
 
     def step(self, payload: bytes) -> bytes:
@@ -76,7 +78,7 @@ class CobotHost:
             if cobot is None:
                 self.strays += 1
                 continue
-            with logging_as(cobot.node):
+            with self._logging[sysid]:
                 try:
                     frame = cobot.step(datagram)
                 except Exception as exc:
@@ -91,7 +93,7 @@ class CobotHost:
         """The rest of the step for each Cobot that stepped; the (Cobot, status frames) due."""
         statuses = []
         for cobot in self._stepped:
-            with logging_as(cobot.node):
+            with self._logging[cobot.sysid]:
                 try:
                     status = cobot.after_step()
                 except Exception as exc:
@@ -114,7 +116,7 @@ class CobotHost:
 
     def close(self) -> None:
         for cobot in list(self.cobots.values()):
-            with logging_as(cobot.node):
+            with self._logging[cobot.sysid]:
                 cobot.close()
 
 

@@ -18,14 +18,17 @@ import logging
 
 from fsw.core.faults import FaultError, FaultTable, decode_table
 from fsw.core.keys import Keys, radio_node_name
-from fsw.core.mavlink import Codec, DatagramParser, mav
+from fsw.core.mavlink import Codec, DatagramParser, WireFormat, mav, split_frames
 from fsw.core.radio import (
-    BROADCAST, LinkFaults, LinkStats, LinkTable, MeshNode, Packet, RadioError, decode_packet, encode_link_stats,
+    BROADCAST, Link, LinkFaults, LinkStats, LinkTable, MeshNode, Packet, RadioError, decode_packet, encode_link_stats,
     next_hop_of,
 )
 from fsw.core.transport import Inbox, Latest, Publisher, Transport
 
 log = logging.getLogger("radio")
+
+_LINK = WireFormat(mav.MAVLink_ss_radio_link_message)
+_LINK_ORDER = tuple(_LINK.at[name] for name in Link._fields)  # wire tuple -> radio.Link
 
 
 class Air:
@@ -144,8 +147,16 @@ class RadioPort:
         air.attach(self)
 
     def _take_links(self, payload: bytes) -> None:
-        msgs = [m for m in self._links_parser.parse(payload) if m.get_msgId() == mav.MAVLINK_MSG_ID_SS_RADIO_LINK]
-        self.links.update(msgs, msgs[0].time_usec if msgs else self._now)
+        """Its share of the propagation table: read from the wire tuples (a few times a second, tens
+        of frames, for every node), through the dialect's parser only when something in it is
+        not a clean SS_RADIO_LINK frame, so that it is counted."""
+        frames, bad, end = split_frames(payload)
+        if bad or end != len(payload) or any(f.msg_id != _LINK.id for f in frames):
+            msgs = [m for m in self._links_parser.parse(payload) if m.get_msgId() == mav.MAVLINK_MSG_ID_SS_RADIO_LINK]
+            self.links.update(msgs, msgs[0].time_usec if msgs else self._now)
+            return
+        entries = [_LINK.values(f.payload) for f in frames]
+        self.links.update([tuple(v[i] for i in _LINK_ORDER) for v in entries], entries[0][0] if entries else self._now)
 
     def set_faults(self, table: FaultTable) -> None:
         self.fault_table = table

@@ -53,8 +53,17 @@ def q_rotate(q: Quat, v: Vec) -> Vec:
 
 
 def q_rotate_inv(q: Quat, v: Vec) -> Vec:
-    """Rotate vector v by the inverse of q (world -> body)."""
-    return q_rotate(q_conj(q), v)
+    """Rotate vector v by the inverse of q (world -> body): q_rotate with (w, -x, -y, -z)."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    tx = 2.0 * (z * vy - y * vz)
+    ty = 2.0 * (x * vz - z * vx)
+    tz = 2.0 * (y * vx - x * vy)
+    return (
+        vx + w * tx + (z * ty - y * tz),
+        vy + w * ty + (x * tz - z * tx),
+        vz + w * tz + (y * tx - x * ty),
+    )
 
 
 def q_integrate(q: Quat, w: Vec, dt: float) -> Quat:

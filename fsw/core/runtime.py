@@ -16,7 +16,6 @@ import logging
 import signal
 import sys
 import threading
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Awaitable, Callable
 
@@ -28,14 +27,21 @@ NodeMain = Callable[[Transport, asyncio.Event], Awaitable[int]]
 _running_node = contextvars.ContextVar("running_node", default="")
 
 
-@contextmanager
-def logging_as(node: str):
-    """Records logged inside the block are `node`'s (and go to its own log file too)."""
-    token = _running_node.set(node)
-    try:
-        yield
-    finally:
-        _running_node.reset(token)
+class logging_as:
+    """Records logged inside the block are `node`'s (and go to its own log file too). A host enters
+    one per Cobot twice a step: a class, not a generator-based context manager, and reusable."""
+
+    __slots__ = ("node", "_token")
+
+    def __init__(self, node: str):
+        self.node = node
+        self._token = None
+
+    def __enter__(self) -> None:
+        self._token = _running_node.set(self.node)
+
+    def __exit__(self, *exc) -> None:
+        _running_node.reset(self._token)
 
 
 class _NodeFilter(logging.Filter):

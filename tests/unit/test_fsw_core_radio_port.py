@@ -5,6 +5,7 @@ from fsw.core.faults import BLACKOUT, Fault, FaultTable, encode_table
 from fsw.core.mavlink import Codec
 from fsw.core.radio import BROADCAST
 from fsw.core.radio_port import Air, RadioPort
+from sim_bridge.radio_model import Link as SimLink, encode_link_frames, node_shares
 from tests.unit.test_fsw_core_radio import data, entry
 
 STEP_US = 4000
@@ -87,3 +88,19 @@ def test_a_stopped_node_hears_nothing_more():
     p[2].close()
     air.transmit(p[1], data(tx=1, dst=BROADCAST, next_hop=BROADCAST))
     assert p[2].heard == []
+
+
+def test_the_link_share_from_the_simulator_is_read_and_a_bad_frame_in_it_counted():
+    sim = Codec(250, 0)
+    links = [SimLink(1, 2, True, 0, 12.5, 80.0, 0.25, 700_000), SimLink(1, 200, False, 1, 30.0, 40.0, 0.5, 350_000)]
+    share = node_shares(encode_link_frames(sim, 1_000_000, links), [1, 2, 200])[1]
+    air, p = ports(1)
+    p[1].link_table.put(share)
+    p[1].poll(1_000_000)
+    assert p[1].links.link(2, 1, 1_000_000) == (1, 2, 0.25, 700_000, 80.0, 12.5, 1, 0)
+    assert p[1].links.link(1, 200, 1_000_000).loss == 0.5 and p[1].links.peers(1, 1_000_000)[1][0] == 200
+    assert p[1]._links_parser.dropped == 0
+    p[1].link_table.put(share[:-1] + bytes([share[-1] ^ 0xFF]))  # the last frame's CRC broken
+    p[1].poll(1_100_000)
+    assert p[1]._links_parser.dropped == 1
+    assert p[1].links.link(1, 2, 1_100_000) is not None and p[1].links.link(1, 200, 1_100_000) is None
