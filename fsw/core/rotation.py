@@ -37,9 +37,7 @@ def q_normalize(q: Quat) -> Quat:
     return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
 
-def q_rotate(q: Quat, v: Vec) -> Vec:
-    """Rotate vector v by q (body -> world)."""
-    w, x, y, z = q
+def _rotate(w: float, x: float, y: float, z: float, v: Vec) -> Vec:
     vx, vy, vz = v
     # t = 2 * cross(q.xyz, v)
     tx = 2.0 * (y * vz - z * vy)
@@ -52,18 +50,16 @@ def q_rotate(q: Quat, v: Vec) -> Vec:
     )
 
 
-def q_rotate_inv(q: Quat, v: Vec) -> Vec:
-    """Rotate vector v by the inverse of q (world -> body): q_rotate with (w, -x, -y, -z)."""
+def q_rotate(q: Quat, v: Vec) -> Vec:
+    """Rotate vector v by q (body -> world)."""
     w, x, y, z = q
-    vx, vy, vz = v
-    tx = 2.0 * (z * vy - y * vz)
-    ty = 2.0 * (x * vz - z * vx)
-    tz = 2.0 * (y * vx - x * vy)
-    return (
-        vx + w * tx + (z * ty - y * tz),
-        vy + w * ty + (x * tz - z * tx),
-        vz + w * tz + (y * tx - x * ty),
-    )
+    return _rotate(w, x, y, z, v)
+
+
+def q_rotate_inv(q: Quat, v: Vec) -> Vec:
+    """Rotate vector v by the inverse of q (world -> body), without building the conjugate."""
+    w, x, y, z = q
+    return _rotate(w, -x, -y, -z, v)
 
 
 def q_integrate(q: Quat, w: Vec, dt: float) -> Quat:
