@@ -29,6 +29,7 @@ integration: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m bench.lockstep_rtf
+	$(PY) -m bench.swarm_step
 	$(PY) -m bench.radio_links
 	$(PY) -m bench.radio_mesh
 
