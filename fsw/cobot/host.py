@@ -57,10 +57,8 @@ class CobotHost:
         self.bad_batches = 0
         self.strays = 0  # batch entries for a Cobot not (or no longer) hosted here
         self._stepped: list[CobotNode] = []
-        self._logging: dict[int, logging_as] = {}  # per Cobot, entered around all its work
         for sysid in sysids:
-            as_cobot = self._logging[sysid] = logging_as(cobot_node(sysid))
-            with as_cobot:
+            with logging_as(cobot_node(sysid)):
                 self.cobots[sysid] = make_cobot(sysid, cobot_params(sysid, run_dir), self.air, run_dir)
 
     def step(self, payload: bytes) -> bytes:
@@ -78,7 +76,7 @@ class CobotHost:
             if cobot is None:
                 self.strays += 1
                 continue
-            with self._logging[sysid]:
+            with logging_as(cobot.node):
                 try:
                     frame = cobot.step(datagram)
                 except Exception as exc:
@@ -93,7 +91,7 @@ class CobotHost:
         """The rest of the step for each Cobot that stepped; the (Cobot, status frames) due."""
         statuses = []
         for cobot in self._stepped:
-            with self._logging[cobot.sysid]:
+            with logging_as(cobot.node):
                 try:
                     status = cobot.after_step()
                 except Exception as exc:
@@ -116,7 +114,7 @@ class CobotHost:
 
     def close(self) -> None:
         for cobot in list(self.cobots.values()):
-            with self._logging[cobot.sysid]:
+            with logging_as(cobot.node):
                 cobot.close()
 
 

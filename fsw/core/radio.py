@@ -786,7 +786,6 @@ class MeshNode:
         self.max_hops = max_hops
         self._seq = {DATA: 0, BEACON: 0}
         self._next_beacon = -math.inf
-        self.relays: frozenset[int] = frozenset()  # the neighbours chosen to relay this node's floods
         self._rate_key: tuple | None = None
         self._rate = NOMINAL_BANDWIDTH
 
@@ -822,9 +821,9 @@ class MeshNode:
             self.neighbours.prune(now)
             self.lsdb.prune(now)
             ratios = self.neighbours.ratios()
-            self.relays = select_relays(self.node, ratios, self.lsdb.reported)
+            relays = select_relays(self.node, ratios, self.lsdb.reported)
             beacon = Packet(BEACON, self.node, BROADCAST, self.node, BROADCAST, self._next_seq(BEACON),
-                            self.max_hops, encode_beacon(ratios, self.relays))
+                            self.max_hops, encode_beacon(ratios, relays))
             self.tx.enqueue(encode_packet(beacon), now, control=True)
         if not self.tx.queued:
             return []  # most steps: the rate (a look at every link) is not needed

@@ -156,7 +156,8 @@ class RadioPort:
             self.links.update(msgs, msgs[0].time_usec if msgs else self._now)
             return
         entries = [_LINK.values(f.payload) for f in frames]
-        self.links.update([tuple(v[i] for i in _LINK_ORDER) for v in entries], entries[0][0] if entries else self._now)
+        self.links.update([tuple(v[i] for i in _LINK_ORDER) for v in entries],
+                          entries[0][_LINK.at["time_usec"]] if entries else self._now)
 
     def set_faults(self, table: FaultTable) -> None:
         self.fault_table = table

@@ -29,7 +29,7 @@ _running_node = contextvars.ContextVar("running_node", default="")
 
 class logging_as:
     """Records logged inside the block are `node`'s (and go to its own log file too). A host enters
-    one per Cobot twice a step: a class, not a generator-based context manager, and reusable."""
+    one per Cobot twice a step: a plain class, cheaper than a generator-based context manager."""
 
     __slots__ = ("node", "_token")
 
