@@ -20,9 +20,11 @@ alone (`fsw/core/transport.py` offers no queryable):
   needs a running simulator. A scenario keeps the subscriptions for its whole run: each step
   changes the latest table seen (its own puts included), at its time on `sim/clock`.
 - Writers are not coordinated: the last put wins. Two writers changing the table at the same
-  moment (or a keeper's republish crossing a change on the wire) can lose one change until it
-  is made again. Without a keeper nothing republishes, so the next writer starts from the empty
-  table and its put replaces what was there.
+  moment can lose one change until it is made again. A keeper's republish crossing a change on
+  the wire undoes it for at most one period: the keeper never takes its own puts back (radio
+  layers subscribe remote puts only), so it holds the change and republishes it next. A table
+  equal to the one in force changes nothing. Without a keeper nothing republishes, so the next
+  writer starts from the empty table and its put replaces what was there.
 """
 
 from __future__ import annotations

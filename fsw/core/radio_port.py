@@ -40,6 +40,7 @@ class Air:
         self._keys: Keys | None = None
         self._remote = Inbox()
         self._fault_table = Latest()
+        self._faults = FaultTable()  # the table in force, as taken last
         self._pubs: dict[tuple[int, int], Publisher] = {}  # (transmitter, next hop or BROADCAST)
         self._faults_parser = DatagramParser()
         self.malformed = 0  # packets from other processes that are not mesh packets
@@ -54,7 +55,9 @@ class Air:
         """Take in what other processes transmit, and the fault table, for every attached node."""
         self._transport, self._keys = transport, keys
         transport.inbox(keys.radio("*"), into=self._remote)
-        transport.latest(keys.ctl_faults, into=self._fault_table)
+        # not its own puts: a keeper that took back the table it republished would undo a change
+        # crossing its republish on the wire, for good (it republishes what it holds)
+        transport.latest(keys.ctl_faults, into=self._fault_table, remote_only=True)
         for port in self._ports.values():
             self._subscribe(port)
 
@@ -62,6 +65,7 @@ class Air:
         if port.node_id in self._ports:
             raise ValueError(f"radio node {port.node_id} is already on this process's air")
         self._ports[port.node_id] = port
+        port.set_faults(self._faults)
         if self._transport is not None:
             self._subscribe(port)
 
@@ -81,6 +85,9 @@ class Air:
             self.bad_fault_tables += 1
             log.warning("fault table ignored: %s", exc)
             return
+        if table == self._faults:
+            return  # the keeper's republish (every second) of the table in force
+        self._faults = table
         for port in self._ports.values():
             port.set_faults(table)
 

@@ -189,10 +189,13 @@ class Transport:
             self._declared.append(self.session.declare_subscriber(key, inbox._on_sample, allowed_origin=origin))
         return inbox
 
-    def latest(self, key: str, wake: threading.Event | None = None, into: Latest | None = None) -> Latest:
-        """A `Latest` mailbox (a new one, or `into`) of the samples on `key`, this session's own included."""
+    def latest(self, key: str, wake: threading.Event | None = None, into: Latest | None = None, *,
+               remote_only: bool = False) -> Latest:
+        """A `Latest` mailbox (a new one, or `into`) of the samples on `key`, this session's own
+        included unless `remote_only`."""
         latest = into if into is not None else Latest(wake)
-        self._declared.append(self.session.declare_subscriber(key, latest._on_sample))
+        origin = zenoh.Locality.REMOTE if remote_only else zenoh.Locality.ANY
+        self._declared.append(self.session.declare_subscriber(key, latest._on_sample, allowed_origin=origin))
         return latest
 
     def presence_inbox(self, key: str, inbox: Inbox) -> Inbox:

@@ -113,6 +113,7 @@ async def test_corrupted_frames_are_dropped_by_their_crc_and_counted(swarm):
     homebase_before = (await node_status("homebase")).dropped
     fault("corrupt", "2e-3", "--link", f"homebase-{NODE}")
     gcs = Gcs(SYSID)
+    armed = gcs.wait("HEARTBEAT", 10, lambda m: m.get_srcSystem() == SYSID).base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
     try:
         acks = 0
         for _ in range(200):
@@ -128,7 +129,7 @@ async def test_corrupted_frames_are_dropped_by_their_crc_and_counted(swarm):
     finally:
         fault("clear", "all")
         gcs.close()
-    assert not hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED  # nothing corrupted became a command
+    assert hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED == armed  # nothing corrupted became a command
     assert 0 < acks < 200
     assert (await node_status(NODE)).dropped > cobot_before  # bad CRCs on the way up
     assert (await node_status("homebase")).dropped > homebase_before  # and on the way down

@@ -3,6 +3,7 @@ each publisher's samples in order (Zenoh orders per publisher, not across keys),
 session's own puts; unicast radio keys reach only their next hop."""
 
 import asyncio
+import contextlib
 import socket
 
 from fsw.core.keys import Keys
@@ -28,14 +29,22 @@ async def _collect_until(inbox, *last: bytes) -> list[bytes]:
     return got
 
 
+@contextlib.contextmanager
+def two_sessions(loop):
+    """Two client sessions on a router of their own."""
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    sessions = [Transport(endpoint, router=True).open(loop)]
+    try:
+        sessions += [Transport(endpoint).open(loop), Transport(endpoint).open(loop)]
+        yield sessions[1:]
+    finally:
+        for s in reversed(sessions):
+            s.close()
+
+
 def test_inbox_takes_remote_floods_and_own_unicast_only():
     async def run():
-        endpoint = f"tcp/127.0.0.1:{_free_port()}"
-        loop = asyncio.get_running_loop()
-        sessions = [Transport(endpoint, router=True).open(loop)]
-        try:
-            sessions += [Transport(endpoint).open(loop), Transport(endpoint).open(loop)]
-            other, me = sessions[1:]
+        with two_sessions(asyncio.get_running_loop()) as (other, me):
             keys = Keys("inbox-test")
             inbox = me.inbox(keys.radio("*"), keys.radio_to("*", "cobot-2"))
             mine = me.publisher(keys.radio("cobot-2"))
@@ -55,8 +64,29 @@ def test_inbox_takes_remote_floods_and_own_unicast_only():
             assert [p for p in got if p.startswith(b"flood")] == [b"flood 1", b"flood 2"]
             assert [p for p in got if p.startswith(b"unicast")] == [b"unicast 1", b"unicast 2"]
             assert len(got) == 4, got  # neither our own put nor the unicast for cobot-3
-        finally:
-            for s in reversed(sessions):
-                s.close()
+
+    asyncio.run(run())
+
+
+def test_a_remote_only_latest_value_leaves_out_the_sessions_own_puts():
+    """The fault keeper republishes the table it holds: it must not take its own republish back
+    (a change crossing it on the wire would be undone for good)."""
+    async def run():
+        loop = asyncio.get_running_loop()
+        with two_sessions(loop) as (writer, keeper):
+            key = Keys("latest-test").ctl_faults
+            held = keeper.latest(key, remote_only=True)
+            everything = keeper.latest(key)
+            republish, change = keeper.publisher(key), writer.publisher(key)
+            deadline = loop.time() + DEADLINE_S
+            while held.take() != b"change":  # the subscription has reached the writer
+                assert loop.time() < deadline, "the writer's put never arrived"
+                change.put(b"change")
+                await asyncio.sleep(0.01)
+            republish.put(b"stale")
+            while everything.take() != b"stale":
+                assert loop.time() < deadline, "the keeper's own put never came back to its session"
+                await asyncio.sleep(0.01)
+            assert held.take() != b"stale"  # (a late copy of the probing change may still come)
 
     asyncio.run(run())

@@ -67,7 +67,7 @@ def test_a_fault_table_reaches_every_node_and_cuts_them():
     with_links(p, entry(1, 2))
     table = FaultTable()
     table.add(Fault(BLACKOUT, 2))
-    air._fault_table._slot.append(encode_table(Codec(200, 191), table))
+    air._fault_table.put(encode_table(Codec(200, 191), table))
     p[1].poll(0)
     assert all(port.faults.effect(1, 2, 0).cut for port in p.values())
     assert [f.kind for _, f in p[2].fault_table] == [BLACKOUT]
@@ -104,3 +104,19 @@ def test_the_link_share_from_the_simulator_is_read_and_a_bad_frame_in_it_counted
     p[1].poll(1_100_000)
     assert p[1]._links_parser.dropped == 1
     assert p[1].links.link(1, 2, 1_100_000) is not None and p[1].links.link(1, 200, 1_100_000) is None
+
+
+def test_a_fault_table_republished_unchanged_changes_nothing():
+    air, p = ports(1, 2)
+    table = FaultTable()
+    table.add(Fault(BLACKOUT, 2))
+    payload = encode_table(Codec(200, 191), table)
+    air._fault_table.put(payload)
+    p[1].poll(0)
+    version = p[1].faults.version
+    air._fault_table.put(payload)  # the keeper's republish, every second
+    p[1].poll(STEP_US)
+    assert p[1].faults.version == version
+    air._fault_table.put(b"")  # cleared
+    p[1].poll(2 * STEP_US)
+    assert p[1].faults.version != version and not p[1].faults.effect(1, 2, 2 * STEP_US).cut
