@@ -4,22 +4,24 @@ Everything runs on `fsw.core.radio` alone, in simulation time, with a small simu
 unit tests' (every node hears every transmission in the same step; the link table decides who
 is in range), so it needs no process or network and repeats exactly (seeded), apart
 from the CPU timings. Nodes in a line: homebase 200, then Cobots 1, 2, 3, 4, neighbours only in
-range, each link at SIM_RADIO_BW (700 kbit/s).
+range, each link at SIM_RADIO_BW, the channel rate.
 
 1. CPU per frame, in microseconds of this machine, median of repeats of many frames, with no fault
    and with three faults on every link (1 % loss, 50 +- 20 ms latency, bit error rate 1e-6):
    sender (send + tick), receiver (on_air + arrivals), relay (on_air + arrivals + tick), and the
    two cheaper things a node does for frames not meant for it: a unicast overheard from a
-   neighbour (on the swarm's air only the next hop takes a unicast in, so this is what a medium
-   that delivers everything would add), and a transmission from a node out of range. In brackets: the share of one core
-   that role costs when its frames come at the full link rate.
+   neighbour (it only occupies the air: carrier sense), and a transmission from a node out of
+   range. In brackets: the share of one core that role costs when its frames come at the full
+   channel rate.
 2. Added latency, simulation time from `send` at the homebase to delivery at the far end, light
    load (one frame every 25 ms), over 1, 2 and 4 hops, nodes stepped at 250 Hz (SIM_RATE, as the
    Cobots poll their radio) and at 10 kHz (close to the model's own delay: airtime + base latency
    + fault).
-3. Throughput of the 4-hop chain: the homebase keeps its send queue full of frames for Cobot 4 for
-   20 s of simulation time; payload bit/s delivered at the far end against the link bandwidth,
-   and the frames dropped at the relays' queues.
+3. The report's mesh experiment (4 nodes about 40 m apart, about 700 kbit/s end to end): 4 nodes
+   in a line, the homebase sending to the far one at a swept fraction of the channel rate (and
+   with its queue kept full); payload bit/s delivered at the far end, and the frames the relays'
+   queues dropped. The air is shared, so the end-to-end rate is a result of the channel rate and
+   of relaying: this is the table that fixes SIM_RADIO_BW.
 
 A benchmark, not a test: it prints numbers and asserts nothing.
 """
@@ -36,13 +38,14 @@ import time
 
 from fsw.core.faults import CORRUPTION, LATENCY, LOSS, Fault, FaultTable
 from fsw.core.radio import (
-    BASE_LATENCY_US, DATA, DEFAULT_QUEUE_BYTES, HEADER, LinkFaults, LinkTable, MeshNode, Packet, encode_packet,
+    BASE_LATENCY_US, DATA, HEADER, LinkFaults, LinkTable, MeshNode, Packet, encode_packet,
 )
 from fsw.core.mavlink import mav
+from sim_bridge.params import RADIO
 
 HB = 200
 CHAIN = [HB, 1, 2, 3, 4]
-BANDWIDTH = 700_000  # bit/s, SIM_RADIO_BW (sim_bridge/params.py)
+BANDWIDTH = next(p.default for p in RADIO if p.name == "SIM_RADIO_BW")  # bit/s of the channel
 LINK_PERIOD_US = 250_000  # SIM_RADIO_PERIOD: how often the simulator republishes the link table
 STEP_US = 4_000  # 250 Hz, SIM_RATE
 SIZES = (60, 300, 1000)
@@ -88,15 +91,11 @@ class Air:
         self.nodes = {n: MeshNode(n, n, self.links, self.faults, **kwargs) for n in nodes}
         self.inbox: dict[int, list[tuple[int, bytes]]] = {n: [] for n in nodes}
         self.relays = [self.nodes[n] for n in nodes[1:-1]]
-        self.data_sent = dict.fromkeys(nodes, 0)  # DATA packets each node put on the air
-        self.max_queued = 0  # the longest relay send queue seen at the end of a step, packets
 
     def step(self) -> None:
         if self.now % LINK_PERIOD_US == 0:
             self.links.update(self.entries, self.now)
         air = [(n, node.tick(self.now)) for n, node in self.nodes.items()]
-        for n, packets in air:
-            self.data_sent[n] += sum(1 for p in packets if p[1] == DATA)  # byte 1: the kind
         for n, node in self.nodes.items():
             got = node.arrivals(self.now)
             for tx, packets in air:
@@ -105,7 +104,6 @@ class Air:
                         got += node.on_air(packet, self.now)
             if got:
                 self.inbox[n] += [(self.now, p) for p in got]
-        self.max_queued = max([self.max_queued] + [node.tx.queued for node in self.relays])
         self.now += self.step_usec
 
     def run_until(self, t_usec: int) -> None:
@@ -252,63 +250,67 @@ def latency_table() -> None:
                       f"{max(delays) / 1e3:8.2f} {statistics.fmean(delays) / hops / 1e3:12.2f} {model / 1e3:13.2f}")
 
 
-# --- 3. throughput of the 4-hop chain --------------------------------------------------------------
+# --- 3. the report's mesh experiment ------------------------------------------------------------
 
-def throughput_run(loss: float, payload: int, seconds: float) -> dict:
-    air = Air(CHAIN, line(CHAIN, loss))
+EXPERIMENT = CHAIN[:4]  # 4 nodes in a line, about 40 m apart: each hears only its neighbours
+PAYLOAD = 289  # B: a mesh packet of 300 B on the air
+OFFERED = (0.20, 0.25, 0.28, 0.30, 0.32, 0.34, 0.40, 0.50, 1.00)  # of the channel rate, at the source
+
+
+def experiment_run(offered: float, seconds: float) -> dict:
+    """The source (the homebase) sends PAYLOAD-byte frames to the far end at `offered` times the
+    channel rate (1.0: its queue kept full); what the far end receives."""
+    air = Air(EXPERIMENT, line(EXPERIMENT, 0.01))  # at the loss floor, as 40 m hops in a cave
     air.run_until(3_000_000)  # beacons: routes
     assert air.routed(), "the chain did not converge"
-    src, far = air.nodes[HB], CHAIN[-1]
+    src, far = air.nodes[HB], EXPERIMENT[-1]
     start, end = air.now, air.now + round(seconds * 1e6)
-    pad = bytes(payload - SEQ.size)
-    wire = HEADER.size + payload
-    offered = 0
+    period_us = (HEADER.size + PAYLOAD) * 8e6 / (offered * BANDWIDTH)
+    pad = bytes(PAYLOAD - SEQ.size)
+    offered_frames, next_send = 0, float(start)
     while air.now < end:
-        while src.tx.queued_bytes + wire <= src.tx.queue_limit_bytes:  # full, without source drops
-            src.send(SEQ.pack(offered) + pad, far, air.now)
-            offered += 1
+        while next_send <= air.now and src.tx.queued_bytes + HEADER.size + PAYLOAD <= src.tx.queue_limit_bytes:
+            src.send(SEQ.pack(offered_frames) + pad, far, air.now)
+            offered_frames += 1
+            next_send += period_us
+        if offered >= 1.0:
+            next_send = air.now  # saturated: whenever the queue has room
         air.step()
-    in_window = [SEQ.unpack_from(p)[0] for t, p in air.inbox[far] if start <= t < end]
-    sent = air.data_sent[HB]  # released onto the air by the source within the window
-    air.run_until(end + 2_000_000)  # drain what was on its way (the source's queue too)
-    delivered = {SEQ.unpack_from(p)[0] for t, p in air.inbox[far]}
-    return {
-        "bps": 8 * payload * len(in_window) / seconds,
-        "sent": sent,
-        "delivered": len(in_window),
-        "ratio": len(delivered) / offered,  # of every frame the source queued, after the drain
-        "relay_drops": [n.tx.dropped for n in air.relays],
-        "relay_queued": air.max_queued,
-    }
+    delivered = sum(1 for t, _ in air.inbox[far] if start <= t < end)
+    return {"bps": 8 * PAYLOAD * delivered / seconds, "offered": offered_frames, "delivered": delivered,
+            "relay_drops": [n.tx.dropped for n in air.relays]}
 
 
-def throughput_table(seconds: float) -> None:
+def experiment_table(seconds: float) -> None:
     print()
-    print(f"3. throughput of the 4-hop chain ({len(CHAIN)} nodes in a line, {BANDWIDTH // 1000} kbit/s links, "
-          f"{seconds:g} s of sim time, source queue kept full, {DEFAULT_QUEUE_BYTES} B queues)")
-    print(f"{'loss':>5} {'payload':>7} {'far end kbit/s':>14} {'of link':>7} {'header cap':>10} "
-          f"{'src sent':>8} {'delivered':>9} {'ratio':>6} {'(1-loss)^4':>10} {'relay drops':>11} {'max relay q':>11}")
-    for loss in (0.01, 0.0):
-        for size in SIZES:
-            r = throughput_run(loss, size, seconds)
-            print(f"{loss:>5.0%} {size:>6}B {r['bps'] / 1e3:14.1f} {r['bps'] / BANDWIDTH:7.1%} "
-                  f"{size / (size + HEADER.size):10.1%} {r['sent']:>8} {r['delivered']:>9} {r['ratio']:6.1%} "
-                  f"{(1 - loss) ** 4:10.1%} {'/'.join(map(str, r['relay_drops'])):>11} {r['relay_queued']:>11}")
-    print("  of link: payload bit/s at the far end / link bandwidth; header cap: payload / (payload + "
-          f"{HEADER.size} B mesh header); ratio: frames delivered / queued at the source;")
-    print("  relay drops: frames dropped by the send queues of Cobots 1/2/3; max relay q: most packets queued "
-          "at a relay (end of a step)")
+    print(f"3. the report's mesh experiment: {len(EXPERIMENT)} nodes in a line ({len(EXPERIMENT) - 1} hops), "
+          f"each hearing its neighbours only, channel rate {BANDWIDTH / 1e6:g} Mbit/s (SIM_RADIO_BW), "
+          f"1 % loss per hop, {PAYLOAD} B frames, {seconds:g} s of sim time")
+    print(f"{'offered':>8} {'offered kbit/s':>14} {'far end kbit/s':>14} {'of channel':>10} {'delivered':>9} "
+          f"{'relay drops':>11}")
+    best = 0.0
+    for offered in OFFERED:
+        r = experiment_run(offered, seconds)
+        best = max(best, r["bps"])
+        label = "full" if offered >= 1.0 else f"{offered:.0%}"
+        print(f"{label:>8} {8 * PAYLOAD * r['offered'] / seconds / 1e3:14.1f} {r['bps'] / 1e3:14.1f} "
+              f"{r['bps'] / BANDWIDTH:10.1%} {r['delivered'] / max(r['offered'], 1):9.1%} "
+              f"{'/'.join(map(str, r['relay_drops'])):>11}")
+    print(f"  end to end at best: {best / 1e3:.0f} kbit/s (the report: about 700). The air is shared: a relay "
+          "shares it with both its neighbours, so a frame costs its airtime three times over;")
+    print("  a source that sends faster (full: its queue kept full) gets no more through: the relays keep "
+          "their fair share of the air, and the first one drops the surplus.")
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=2000, help="frames per timing repeat")
     parser.add_argument("--repeats", type=int, default=5, help="timing repeats (the median is shown)")
-    parser.add_argument("--seconds", type=float, default=20.0, help="sim seconds of the throughput runs")
+    parser.add_argument("--seconds", type=float, default=20.0, help="sim seconds of each mesh-experiment run")
     args = parser.parse_args()
     cpu_table(args.frames, args.repeats)
     latency_table()
-    throughput_table(args.seconds)
+    experiment_table(args.seconds)
     return 0
 
 

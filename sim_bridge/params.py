@@ -105,7 +105,7 @@ RADIO = [
     fparam("SIM_RADIO_NLOS_F", 0.3, 0.0, 1.0, "", "Range factor without line of sight (through walls or terrain)"),
     fparam("SIM_RADIO_KNEE", 0.7, 0.0, 0.99, "", "Fraction of the range up to which the loss stays at its floor"),
     fparam("SIM_RADIO_LOSS0", 0.01, 0.0, 1.0, "", "Frame loss well inside range"),
-    iparam("SIM_RADIO_BW", 700000, 1000, 100000000, "bit/s", "Bandwidth of a link well inside range"),
+    iparam("SIM_RADIO_BW", 2200000, 1000, 100000000, "bit/s", "Channel rate of a link well inside range (the air is shared: 700 kbit/s end to end over 3 hops, bench/radio_mesh.py)"),
     fparam("SIM_RADIO_BWEDGE", 0.1, 0.0, 1.0, "", "Fraction of the bandwidth left at the edge of range (rate adaptation)"),
     fparam("SIM_RADIO_HB_H", 1.5, 0.0, 50.0, "m", "Height of the Home-base antenna above the ground"),
 ]

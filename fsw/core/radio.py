@@ -120,7 +120,7 @@ def decode_beacon(payload: bytes) -> Beacon:
 
 # --- the propagation table -------------------------------------------------------------------------
 
-NOMINAL_BANDWIDTH = 700_000  # bit/s of a link, the report's mesh experiment (DESIGN.md section 6)
+NOMINAL_BANDWIDTH = 2_200_000  # bit/s of the channel: SIM_RADIO_BW, which the report's mesh experiment fixes (DESIGN.md section 6)
 LINK_TIMEOUT_US = 2_000_000  # a table this old means the simulator stopped telling: no link then
 
 
@@ -282,19 +282,29 @@ def channel_rate(node: int, links: LinkTable, faults: LinkFaults, now: int) -> f
     return min(rates) if rates else min(NOMINAL_BANDWIDTH, faults.effect(node, 0, now).bandwidth)
 
 
+CONTENTION_WINDOW_US = 250_000  # a radio's own share of the air, and who contends for it, over this
+
+
 class RadioTx:
     """The send queues of one radio in simulation time.
 
     Packets leave one after another, each when its airtime (bytes at the channel rate) has passed
-    after the previous one, so no more than the rate ever leaves. Control packets (beacons) go
-    before data, so routing survives a saturated channel. A packet that would overfill its queue
-    is dropped and counted, as a radio's buffer does."""
+    after the previous one, so no more than the rate ever leaves. The air is shared: what the
+    neighbours in range transmit occupies it too (`defer`, carrier sense), so nodes that hear each
+    other divide one channel's airtime between them, and contention is fair as a CSMA MAC's
+    random backoff makes it: a radio with something to send that has had less than an equal share
+    of the air among the transmitters it hears takes its turn instead of deferring. Control
+    packets (beacons) go before data, so routing survives a saturated channel. A packet that
+    would overfill its queue is dropped and counted, as a radio's buffer does."""
 
-    def __init__(self, queue_limit_bytes: int):
+    def __init__(self, queue_limit_bytes: int, window_usec: int = CONTENTION_WINDOW_US):
         self.queue_limit_bytes = queue_limit_bytes
         self._queues = (deque(), deque())  # control, data
         self._bytes = [0, 0]
         self._free_at = -math.inf  # when the channel finishes what it sent last
+        self._window_usec = window_usec
+        self._own = RateWindow(window_usec)  # its own airtime (µs) over the window
+        self._heard: dict[int, int] = {}  # transmitter in range -> when last heard
         self.dropped = 0
 
     def enqueue(self, packet: bytes, now: int, control: bool = False) -> bool:
@@ -309,6 +319,23 @@ class RadioTx:
         self._bytes[i] += len(packet)
         return True
 
+    def defer(self, now: int, tx: int, airtime_usec: float) -> None:
+        """Carrier sense: a transmission of `airtime_usec` by the neighbour `tx`, heard ending by
+        `now`, kept the air busy. A backlog is pushed back by that much (the air carried one
+        transmission at a time), unless this radio is below its fair share; an idle radio waits
+        until it ended."""
+        self._heard[tx] = now
+        if self.queued and self._below_fair_share(now):
+            return
+        self._free_at = max(self._free_at, now - airtime_usec) + airtime_usec
+
+    def _below_fair_share(self, now: int) -> bool:
+        horizon = now - self._window_usec
+        contenders = sum(1 for t in self._heard.values() if t > horizon)
+        if len(self._heard) > 2 * contenders + 8:  # neighbours long silent, or gone
+            self._heard = {n: t for n, t in self._heard.items() if t > horizon}
+        return self._own.rate(now) / 1e6 < 1.0 / (1 + contenders)
+
     def due(self, now: int, rate_bps: float) -> list[bytes]:
         """The packets whose transmission has ended by `now`, in order."""
         out: list[bytes] = []
@@ -317,10 +344,12 @@ class RadioTx:
             queue = self._queues[i]
             if not queue:
                 break
-            end = self._free_at + len(queue[0]) * 8e6 / rate_bps
+            airtime = len(queue[0]) * 8e6 / rate_bps
+            end = self._free_at + airtime
             if end > now:
                 break
             self._free_at = end
+            self._own.add(now, airtime)
             packet = queue.popleft()
             self._bytes[i] -= len(packet)
             out.append(packet)
@@ -462,6 +491,22 @@ class RadioRx:
             self.malformed += 1
             return []
         return self.hear(packet, now, links, faults)
+
+    def airtime_usec(self, packet: Packet, now: int, links: LinkTable, faults: LinkFaults) -> float:
+        """How long a transmission kept this receiver's air busy: its length at the rate of the link
+        it came over, whether it is received or not (a frame lost to fading, or not addressed to
+        this node, occupied the air all the same); 0 from a transmitter out of range or cut off by
+        a partition or blackout (they do not share the air)."""
+        tx = packet.tx
+        if tx == self.node:
+            return 0.0
+        link = links.link(tx, self.node, now)
+        if link is None:
+            return 0.0
+        effect = faults.effect(tx, self.node, now)
+        if effect.cut:
+            return 0.0
+        return (HEADER.size + len(packet.payload)) * 8e6 / min(link.bandwidth, effect.bandwidth)
 
     def hear(self, packet: Packet, now: int, links: LinkTable, faults: LinkFaults) -> list[Delivery]:
         """`receive` of a transmission decoded already (once for every receiver of a process)."""
@@ -797,12 +842,22 @@ class MeshNode:
 
     def on_air(self, data: bytes, now: int) -> list[bytes]:
         """Hear one transmission; the payloads delivered to this node by `now`."""
-        self.rx.receive(data, now, self.links, self.faults)
-        return self.arrivals(now)
+        try:
+            packet = decode_packet(data)
+        except RadioError:
+            self.rx.malformed += 1
+            return self.arrivals(now)
+        return self.hear(packet, now)
 
     def hear(self, packet: Packet, now: int) -> list[bytes]:
-        """`on_air` of a transmission decoded already."""
-        self.rx.hear(packet, now, self.links, self.faults)
+        """`on_air` of a transmission decoded already: every transmission in range occupies this
+        node's air (it defers its own); a flood, or unicast with this node as next hop, is
+        received as the channel decides."""
+        busy = self.rx.airtime_usec(packet, now, self.links, self.faults)
+        if busy:
+            self.tx.defer(now, packet.tx, busy)
+        if packet.next_hop == BROADCAST or packet.next_hop == self.node:
+            self.rx.hear(packet, now, self.links, self.faults)
         return self.arrivals(now)
 
     def arrivals(self, now: int) -> list[bytes]:

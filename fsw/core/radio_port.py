@@ -3,13 +3,14 @@ node's radio around `radio.MeshNode`.
 
 A process holds one `Air` and one `RadioPort` per radio node it runs (a Cobot host many, the
 homebase one). A transmission reaches the other nodes of the same process directly, never through
-Zenoh, and the other processes through Zenoh: floods and beacons on `radio/<node>`, which every
-process takes in, unicast on `radio/<node>/<next hop>`, which only the process of that next hop
-subscribes (a radio drops unicast for another node anyway). Whether a node actually receives what
-reaches it is its mesh layer's decision (`RadioRx`), from the simulator's propagation table (the
-node's share, `sim/links/<node>`) and the injected faults (`ctl/faults`), the same for a neighbour
-in the process as for one across the network. What arrives from other processes (packets, tables)
-waits in inboxes (no wake-up of the loop per packet) and is taken when a node polls.
+Zenoh, and the other processes through Zenoh: floods and beacons on `radio/<node>`, unicast on
+`radio/<node>/<next hop>`, and every process takes in both: the air is shared, so a unicast
+occupies the air of every node in range of its transmitter (carrier sense), though only its next
+hop receives it. What a node hears of what reaches it is its mesh layer's decision (`RadioRx`),
+from the simulator's propagation table (the node's share, `sim/links/<node>`) and the injected
+faults (`ctl/faults`), the same for a neighbour in the process as for one across the network.
+What arrives from other processes (packets, tables) waits in inboxes (no wake-up of the loop per
+packet) and is taken when a node polls.
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ from fsw.core.keys import Keys, radio_node_name
 from fsw.core.mavlink import Codec, DatagramParser, WireFormat, mav, split_frames
 from fsw.core.radio import (
     BROADCAST, Link, LinkFaults, LinkStats, LinkTable, MeshNode, Packet, RadioError, decode_packet, encode_link_stats,
-    next_hop_of,
 )
 from fsw.core.transport import Inbox, Latest, Publisher, Transport
 
@@ -54,7 +54,7 @@ class Air:
     def open(self, transport: Transport, keys: Keys) -> None:
         """Take in what other processes transmit, and the fault table, for every attached node."""
         self._transport, self._keys = transport, keys
-        transport.inbox(keys.radio("*"), into=self._remote)
+        transport.inbox(keys.radio("**"), into=self._remote)  # floods and unicast: all occupy the air
         # not its own puts: a keeper that took back the table it republished would undo a change
         # crossing its republish on the wire, for good (it republishes what it holds)
         transport.latest(keys.ctl_faults, into=self._fault_table, remote_only=True)
@@ -74,9 +74,7 @@ class Air:
         self._ports.pop(port.node_id, None)
 
     def _subscribe(self, port: RadioPort) -> None:
-        t, keys = self._transport, self._keys
-        t.inbox(keys.radio_to("*", port.node_name), into=self._remote)
-        t.latest(keys.sim_links_of(port.node_name), into=port.link_table)
+        self._transport.latest(self._keys.sim_links_of(port.node_name), into=port.link_table)
 
     def _take_faults(self, payload: bytes) -> None:
         try:
@@ -92,18 +90,13 @@ class Air:
             port.set_faults(table)
 
     def transmit(self, sender: RadioPort, packet: bytes) -> None:
-        """Put one of `sender`'s packets on the air."""
-        hop = next_hop_of(packet)
-        if hop != BROADCAST and hop in self._ports:
-            self._ports[hop].heard.append(decode_packet(packet))  # unicast to a node of this process
-            return
-        if hop == BROADCAST:
-            decoded = decode_packet(packet)  # once for all the process's receivers
-            for port in self._ports.values():
-                if port is not sender:
-                    port.heard.append(decoded)
+        """Put one of `sender`'s packets on the air: every other node hears it."""
+        decoded = decode_packet(packet)  # once for all the process's receivers
+        for port in self._ports.values():
+            if port is not sender:
+                port.heard.append(decoded)
         if self._transport is not None:
-            self._publisher(sender, hop).put(packet)
+            self._publisher(sender, decoded.next_hop).put(packet)
 
     def _publisher(self, sender: RadioPort, hop: int) -> Publisher:
         pub = self._pubs.get((sender.node_id, hop))
@@ -114,8 +107,7 @@ class Air:
         return pub
 
     def pump(self) -> None:
-        """Hand what other processes transmitted to the nodes it is for, and the latest fault table
-        to every node."""
+        """Hand what other processes transmitted, and the latest fault table, to every node."""
         table = self._fault_table.take()
         if table is not None:
             self._take_faults(table)
@@ -125,13 +117,8 @@ class Air:
             except RadioError:
                 self.malformed += 1
                 continue
-            if packet.next_hop == BROADCAST:
-                for port in self._ports.values():
-                    port.heard.append(packet)
-            else:
-                port = self._ports.get(packet.next_hop)
-                if port is not None:
-                    port.heard.append(packet)
+            for port in self._ports.values():
+                port.heard.append(packet)
 
 
 class RadioPort:

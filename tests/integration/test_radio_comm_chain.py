@@ -1,7 +1,8 @@
 """The comm chain (MAV_CMD_SS_COMM_CHAIN) on the real swarm, as in the report's mesh experiment:
 cobots 1, 2, 4 and 5 take stations 55 m apart from 15 m in front of the lava tube's entrance, so
 that cobot 5, 150 m in and out of sight of the Home-base, reaches the ground through the other
-three; the throughput measured across the chain stays under a link's bandwidth.
+three; the throughput measured across the chain is what relaying over shared air leaves of the
+channel rate, a third.
 
 It leaves its Cobots landed where they held (cobot 1 in front of the entrance, the others in the
 tube); the swarm is this module's alone."""
@@ -31,7 +32,7 @@ CHAIN = (1, 2, 4, 5)  # the Cobots of stations 1 (in front of the entrance) to 4
 DEEPEST = CHAIN[-1]
 SPACING_M, APPROACH_M, ALTITUDE_M = 55.0, 15.0, 1.75
 LAUNCH_GAP_M = 15.0  # the next Cobot sets off once the one before has flown this far: single file
-REQUEST_PERIOD_US = 25_000  # PARAM_REQUEST_LIST this often: about 190 kB/s asked of a 87.5 kB/s link
+REQUEST_PERIOD_US = 25_000  # PARAM_REQUEST_LIST this often: about 190 kB/s asked of a chain that carries about 90
 STATIONS_SIM_S = 900  # simulation seconds for all four to reach their stations, single file (at --speed 3 the old 240 wall s)
 SIM = ParamStore(SIM_PARAMS)
 
@@ -152,9 +153,10 @@ async def test_a_cobot_150_m_into_the_tube_stays_connected_through_three_relays(
             lambda m: m.param_id == "MIS_TAKEOFF_ALT")
         assert value.param_value == pytest.approx(2.5)
 
-        # the throughput across the chain: as much as a link carries, and never more
+        # the throughput across the chain: the air is shared, and a relay shares it with both its
+        # neighbours, so a frame passing costs its airtime three times over: a third of the channel
         rate = await asyncio.to_thread(throughput, deep, clock, 5.0)
-        assert 0.5 * SIM["SIM_RADIO_BW"] < rate < SIM["SIM_RADIO_BW"], rate
+        assert 0.2 * SIM["SIM_RADIO_BW"] < rate < SIM["SIM_RADIO_BW"] / 3, rate
 
         await asyncio.to_thread(lambda: list(pool.map(Gcs.land, gcs.values())))  # in place, in the tube
     finally:

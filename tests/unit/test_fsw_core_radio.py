@@ -770,19 +770,82 @@ def test_partition_stops_traffic_until_cleared():
     assert air.nodes[2].stats(air.now)[0].lost > 0  # row of peer 1
 
 
-def test_throughput_across_four_hops_stays_under_the_link_bandwidth():
-    bandwidth = 100_000
-    air = Air([HB, 1, 2, 3, 4], [e[:3] + (bandwidth,) + e[4:] for e in CHAIN])
-    air.run(3.0)
-    start = air.now
-    while air.now < start + 5_000_000:
-        while air.nodes[HB].tx.queued < 4:
-            air.nodes[HB].send(b"\xaa" * 289, 4, air.now)
+SLOW = 100_000  # bit/s: a 300-byte packet takes 24 ms of air, several steps
+
+
+def slow(entries):
+    return [e[:3] + (SLOW,) + e[4:] for e in entries]
+
+
+def carried(air, flows, seconds, offered=None):
+    """Payload bit/s each (src, dst) flow delivers over `seconds`: each source sends 289-byte frames
+    at `offered` times the channel rate, or keeps 4 in its queue (saturated) with None."""
+    start, period = air.now, None if offered is None else 300 * 8e6 / (offered * SLOW)
+    next_send = dict.fromkeys(flows, float(start))
+    while air.now < start + seconds * 1e6:
+        for src, dst in flows:
+            node = air.nodes[src]
+            while (node.tx.queued < 4) if period is None else (next_send[src, dst] <= air.now):
+                node.send(b"\xaa" * 289, dst, air.now)
+                next_send[src, dst] += period or 0
         air.step()
-    bits = 8 * sum(len(p) for t, p in air.inbox[4] if t >= start)
-    throughput = bits / 5.0
-    assert 0.8 * bandwidth < throughput < bandwidth
+    return [8 * sum(len(p) for t, p in air.inbox[dst] if t >= start) / seconds for _, dst in flows]
+
+
+def test_a_four_hop_chain_carries_a_third_of_the_channel_as_relays_share_the_air():
+    air = Air([HB, 1, 2, 3, 4], slow(CHAIN))
+    air.run(3.0)
+    [light] = carried(air, [(HB, 4)], 5.0, offered=0.25)
+    assert light == pytest.approx(0.25 * SLOW * 289 / 300, rel=0.05)  # all of it: below the chain's rate
     assert all(air.nodes[n].tx.dropped == 0 for n in (1, 2, 3))
+    [full] = carried(air, [(HB, 4)], 5.0)
+    # a relay hears both its neighbours: each frame takes the air three times where it passes
+    assert 0.27 * SLOW < full < SLOW / 3
+    assert air.nodes[1].tx.queued > 10 > air.nodes[2].tx.queued  # the surplus waits at the first relay
     toward = {row.peer: row for row in air.nodes[2].stats(air.now)}
-    assert toward[3].tx_rate == pytest.approx(bandwidth / 8, rel=0.05)
+    assert toward[3].tx_rate == pytest.approx(full / 8, rel=0.15)
     assert toward[4].tx_rate == 0 and toward[4].lost > 0  # out of range
+
+
+def test_senders_that_hear_each_other_share_the_air_fairly():
+    nodes = [1, 2, 3, 4]
+    air = Air(nodes, slow(full_mesh(nodes)))
+    air.run(3.0)
+    a, b = carried(air, [(1, 2), (3, 4)], 6.0)
+    assert a + b < SLOW  # one channel between them
+    assert a == pytest.approx(b, rel=0.1) and a > 0.4 * SLOW
+
+
+def test_senders_out_of_range_of_each_other_each_have_the_whole_air():
+    air = Air([1, 2, 3, 4], slow([entry(1, 2), entry(3, 4)]))
+    air.run(3.0)
+    assert all(rate > 0.9 * SLOW for rate in carried(air, [(1, 2), (3, 4)], 4.0))
+
+
+def test_senders_cut_apart_by_a_partition_do_not_share_the_air():
+    nodes = [1, 2, 3, 4]
+    air = Air(nodes, slow(full_mesh(nodes)))
+    air.run(3.0)
+    partition = FaultTable()
+    partition.add(Fault(PARTITION, groups=((1, 2), (3, 4))))
+    air.faults.update(partition)
+    assert all(rate > 0.9 * SLOW for rate in carried(air, [(1, 2), (3, 4)], 4.0))
+
+
+def test_a_radio_defers_to_what_it_hears_unless_below_its_fair_share():
+    tx = RadioTx(10_000)
+    tx.defer(1_000_000, 7, 2_000)  # idle: the air was busy until now, no credit before
+    tx.enqueue(bytes(250), 1_000_000)
+    assert tx.due(1_000_000, SLOW) == [] and len(tx.due(1_020_000, SLOW)) == 1  # 20 ms of air
+    hog = RadioTx(10_000)
+    for k in range(10):
+        hog.enqueue(bytes(250), 0)
+    assert len(hog.due(200_000, SLOW)) == 10  # 200 of the last 250 ms on the air
+    hog.enqueue(bytes(250), 200_000)
+    hog.defer(200_000, 7, 10_000)  # more than its share: it waits for 7's 10 ms
+    assert hog.due(225_000, SLOW) == [] and len(hog.due(230_000, SLOW)) == 1
+    busy = RadioTx(10_000)
+    busy.enqueue(bytes(250), 0)
+    for k in range(20):  # 7 takes the air for 200 ms; this radio has sent nothing yet
+        busy.defer(10_000 * k, 7, 10_000)
+    assert len(busy.due(20_000, SLOW)) == 1  # below half: it takes its turn

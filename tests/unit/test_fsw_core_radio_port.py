@@ -21,14 +21,16 @@ def with_links(ports_by_node, *entries, now=0):
         port.links.update(entries, now)
 
 
-def test_a_flood_reaches_every_other_node_of_the_process_and_unicast_only_its_hop():
+def test_every_transmission_reaches_every_other_node_of_the_process_and_only_its_hop_takes_a_unicast():
     air, p = ports(1, 2, 3)
-    air.transmit(p[1], data(tx=1, dst=BROADCAST, next_hop=BROADCAST))
+    with_links(p, entry(1, 2), entry(1, 3))
+    air.transmit(p[1], data(tx=1, dst=BROADCAST, next_hop=BROADCAST, payload=b"all"))
     assert (len(p[1].heard), len(p[2].heard), len(p[3].heard)) == (0, 1, 1)
-    air.transmit(p[1], data(tx=1, dst=3, next_hop=3, seq=1))
-    assert (len(p[2].heard), len(p[3].heard)) == (1, 2)
-    air.transmit(p[1], data(tx=1, dst=9, next_hop=9, seq=2))  # a node of another process: not here
-    assert (len(p[1].heard), len(p[2].heard), len(p[3].heard)) == (0, 1, 2)
+    air.transmit(p[1], data(tx=1, dst=3, next_hop=3, seq=1, payload=b"three"))
+    air.transmit(p[1], data(tx=1, dst=9, next_hop=9, seq=2, payload=b"nine"))  # a node of another process
+    assert (len(p[1].heard), len(p[2].heard), len(p[3].heard)) == (0, 3, 3)  # all occupy the air
+    got = {n: p[n].poll(STEP_US) + p[n].poll(2 * STEP_US) for n in (2, 3)}  # after the radio's own delay
+    assert got == {2: [b"all"], 3: [b"all", b"three"]}
 
 
 def test_neighbours_in_a_process_talk_through_the_mesh_layer():
@@ -73,12 +75,12 @@ def test_a_fault_table_reaches_every_node_and_cuts_them():
     assert [f.kind for _, f in p[2].fault_table] == [BLACKOUT]
 
 
-def test_what_arrives_from_other_processes_is_handed_to_its_nodes_and_bad_packets_counted():
+def test_what_arrives_from_other_processes_is_handed_to_every_node_and_bad_packets_counted():
     air, p = ports(1, 2)
     air._remote._items.extend([data(tx=7, dst=BROADCAST, next_hop=BROADCAST), data(tx=7, dst=2, next_hop=2, seq=1),
                                data(tx=7, dst=5, next_hop=5, seq=2), b"\xa1\x01"])
     air.pump()
-    assert (len(p[1].heard), len(p[2].heard)) == (1, 2)
+    assert (len(p[1].heard), len(p[2].heard)) == (3, 3)
     assert air.malformed == 1 and air.dropped == 1
     assert p[2].heard[1].dst == 2  # handed over decoded, once for every receiver
 

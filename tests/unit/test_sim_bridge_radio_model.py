@@ -23,11 +23,12 @@ def table(model, positions, los=True, in_cave=()):
 
 
 def test_defaults_follow_the_mesh_experiment(model):
-    # 4 nodes about 40 m apart at about 700 kbit/s: a 40 m hop in a cave sits at the floor loss,
-    # and so do the 55 m hops of a comm chain reaching 150 m deep on three relays.
+    # 4 nodes about 40 m apart at about 700 kbit/s end to end: a 40 m hop in a cave sits at the floor
+    # loss, and so do the 55 m hops of a comm chain reaching 150 m deep on three relays; over three
+    # hops of shared air a 2.2 Mbit/s channel carries the 700 kbit/s (bench/radio_mesh.py, table 3).
     for hop in (40.0, 55.0):
         link = model.link(1, 2, hop, True, True)
-        assert link.bandwidth == 700000
+        assert link.bandwidth == 2_200_000
         assert link.loss == pytest.approx(0.01)
     assert model.link(1, 2, 80.0, True, True) is None  # two 40 m hops: out of range
     assert model.range_open > model.range_cave

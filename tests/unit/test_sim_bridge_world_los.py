@@ -107,7 +107,7 @@ def test_table_of_a_comm_chain_150_m_deep_on_three_relays(links, scene):
     bodies = {k: scene.cave.world(-15.0 + 55.0 * (k - 1), 0.0, 1.86) for k in range(1, 5)}
     table = {(l.a, l.b): l for l in links.table(bodies)}
     assert set(table) == {(1, HOMEBASE_SYSID), (1, 2), (2, 3), (3, 4)}
-    assert all(l.los and l.loss == pytest.approx(0.01) and l.bandwidth == 700000 for l in table.values())
+    assert all(l.los and l.loss == pytest.approx(0.01) and l.bandwidth == 2_200_000 for l in table.values())
     assert table[1, HOMEBASE_SYSID].environment == mav.SS_RADIO_ENV_OPEN
     assert scene.world.line_of_sight([(HOMEBASE, links.antennas(bodies)[4])]) == [False]
 
