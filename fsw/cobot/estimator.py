@@ -208,7 +208,7 @@ class AttitudeFilter:
         q_mag = q_from_axes((north[0], east[0], down[0]), (north[1], east[1], down[1]), (north[2], east[2], down[2]))
         self.q = q_mul(q_from_euler(0.0, 0.0, self.decl), q_mag)
         self._mag_lp = q_rotate(self.q, field)[:2]
-        self._headings = m[3]
+        self._headings = int(m[3])
         self.ready = True
 
     def update(self, dt: float, gyro: Vec | None, accel: Vec | None, mag: Vec | None,

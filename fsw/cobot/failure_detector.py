@@ -20,18 +20,18 @@ UNDER_DELIVERY = 0.5
 class FailureDetector:
     def __init__(self, params: ParamStore):
         self.p = params
-        self.attitude_failed = False
-        self.failed_motors: set[int] = set()
-        self._roll_since: int | None = None
-        self._pitch_since: int | None = None
-        self._motor_since: dict[int, int] = {}
+        self.reset()
 
     @property
     def motor_failed(self) -> bool:
         return bool(self.failed_motors)
 
     def reset(self) -> None:
-        self.__init__(self.p)
+        self.attitude_failed = False
+        self.failed_motors: set[int] = set()
+        self._roll_since: int | None = None
+        self._pitch_since: int | None = None
+        self._motor_since: dict[int, int] = {}
 
     def update(self, now: int, q: Quat, commanded: list[float], delivered: list[float]) -> None:
         """One armed step: the attitude estimate, the outputs commanded and what the ESCs delivered."""

@@ -299,7 +299,7 @@ class RadioTx:
 
     def __init__(self, queue_limit_bytes: int, window_usec: int = CONTENTION_WINDOW_US):
         self.queue_limit_bytes = queue_limit_bytes
-        self._queues = (deque(), deque())  # control, data
+        self._queues: tuple[deque[bytes], deque[bytes]] = (deque(), deque())  # control, data
         self._bytes = [0, 0]
         self._free_at = -math.inf  # when the channel finishes what it sent last
         self._window_usec = window_usec
@@ -379,7 +379,7 @@ class RateWindow:
         self._events: deque[tuple[int, int]] = deque()
         self._bytes = 0
 
-    def add(self, now: int, count: int) -> None:
+    def add(self, now: int, count: float) -> None:
         self._events.append((now, count))
         self._bytes += count
         self._trim(now)
@@ -832,7 +832,7 @@ class MeshNode:
         self._seq = {DATA: 0, BEACON: 0}
         self._next_beacon = -math.inf
         self._rate_key: tuple | None = None
-        self._rate = NOMINAL_BANDWIDTH
+        self._rate: float = NOMINAL_BANDWIDTH
 
     def send(self, frames: bytes, dst: int, now: int) -> bool:
         """Originate a DATA packet for `dst` (BROADCAST for all); False if the queue dropped it."""

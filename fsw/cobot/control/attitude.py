@@ -43,4 +43,6 @@ class AttitudeController:
         if yawspeed_ff:
             ff = q_rotate(q_conj(q), (0.0, 0.0, yawspeed_ff))
             rates = [rates[k] + ff[k] for k in range(3)]
-        return tuple(min(max(rates[k], -self.rate_max[k]), self.rate_max[k]) for k in range(3))
+        lim = self.rate_max
+        return (min(max(rates[0], -lim[0]), lim[0]), min(max(rates[1], -lim[1]), lim[1]),
+                min(max(rates[2], -lim[2]), lim[2]))
