@@ -5,29 +5,34 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 COBOTS ?= 3
 
-.PHONY: install run test unit integration bench dialect clean
+.PHONY: install native run test unit integration bench dialect clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet -e '.[test,native]'
 	touch $(STAMP)
 
 install: $(STAMP)
 
-run: $(STAMP)
+# The hot modules compiled with mypyc (build_native.py): a no-op while they match their sources,
+# plain Python (with a message) where there is no C compiler.
+native: $(STAMP)
+	$(PY) build_native.py
+
+run: native
 	$(VENV)/bin/shapeshifter launch --cobots $(COBOTS)
 
-test: $(STAMP)
+test: native
 	$(PY) -m pytest -q tests
 
-unit: $(STAMP)
+unit: native
 	$(PY) -m pytest -q tests/unit
 
-integration: $(STAMP)
+integration: native
 	$(PY) -m pytest -q tests/integration
 
-bench: $(STAMP)
+bench: native
 	$(PY) -m bench.lockstep_rtf
 	$(PY) -m bench.swarm_step
 	$(PY) -m bench.radio_links
@@ -39,4 +44,5 @@ dialect: $(STAMP)
 		--output=fsw/core/dialect/shapeshifter.py fsw/core/dialect/shapeshifter.xml
 
 clean:
-	rm -rf $(VENV) runs .pytest_cache
+	rm -rf $(VENV) runs .pytest_cache build fsw/native.json
+	find fsw sim_bridge hil -name "*.so" -delete

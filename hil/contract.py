@@ -103,9 +103,11 @@ _NO_EXT_CELLS = (0,) * 4
 
 def encode_step(codec: Codec, step: SensorStep) -> bytes:
     imu, truth, t = step.imu, step.truth, step.time_usec
+    accel, gyro, mag = imu.accel, imu.gyro, imu.mag
+    assert accel is not None and gyro is not None and mag is not None, "the simulator fills every IMU field"
     frames = [
         codec.wire_frame(HIL_SENSOR, HIL_SENSOR.struct.pack(
-            t, *imu.accel, *imu.gyro, *imu.mag, imu.abs_pressure_hpa, 0.0, imu.pressure_alt, imu.temperature_c,
+            t, *accel, *gyro, *mag, imu.abs_pressure_hpa, 0.0, imu.pressure_alt, imu.temperature_c,
             _SENSOR_FIELDS, 0)),
         codec.wire_frame(HIL_STATE, HIL_STATE.struct.pack(
             t, *truth.q, *truth.rates, int(round(truth.lat_deg * 1e7)), int(round(truth.lon_deg * 1e7)),

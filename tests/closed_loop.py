@@ -33,9 +33,12 @@ class ClosedLoop:
         self.messages: list[tuple[int, str]] = []
         self.fsw = FlightSoftware(self.fsw_params, lambda sev, text: self.messages.append((sev, text)))
         self.time_usec = 0
+        self.sensed: list | None = None  # a list to record every step the flight software is given
 
     def step(self) -> None:
         step = self.vehicle.sense(self.time_usec, self.dt_usec * 1e-6)
+        if self.sensed is not None:
+            self.sensed.append(step)
         controls, armed = self.fsw.step(step)
         self.vehicle.set_controls(controls, armed)
         self.vehicle.apply_controls(self.dt_usec * 1e-6)

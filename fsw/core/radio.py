@@ -370,14 +370,14 @@ STATS_WINDOW_US = 1_000_000
 
 
 class RateWindow:
-    """Bytes per second over the last `window_usec` of simulation time."""
+    """A quantity (bytes, µs of airtime) per second over the last `window_usec` of simulation time."""
 
     __slots__ = ("window_usec", "_events", "_bytes")
 
     def __init__(self, window_usec: int):
         self.window_usec = window_usec
-        self._events: deque[tuple[int, int]] = deque()
-        self._bytes = 0
+        self._events: deque[tuple[int, float]] = deque()
+        self._bytes = 0.0
 
     def add(self, now: int, count: float) -> None:
         self._events.append((now, count))
@@ -743,6 +743,7 @@ class Router:
         self._versions: tuple[int, int] | None = None
         self._next: dict[int, int] = {}
         self._computed_at = -math.inf
+        self.searches = 0  # Dijkstra runs
 
     def next_hop(self, dst: int, now: int | None = None) -> int | None:
         if self.neighbours.ratio(dst) * self.lsdb.reported(dst).get(self.node, 0.0) >= 0.5:
@@ -755,6 +756,7 @@ class Router:
         return self._next.get(dst)
 
     def _compute(self) -> dict[int, int]:
+        self.searches += 1
         own = self.neighbours.ratios()
 
         def reported(n: int) -> dict[int, float]:
@@ -832,7 +834,7 @@ class MeshNode:
         self._seq = {DATA: 0, BEACON: 0}
         self._next_beacon = -math.inf
         self._rate_key: tuple | None = None
-        self._rate: float = NOMINAL_BANDWIDTH
+        self._rate = float(NOMINAL_BANDWIDTH)
 
     def send(self, frames: bytes, dst: int, now: int) -> bool:
         """Originate a DATA packet for `dst` (BROADCAST for all); False if the queue dropped it."""
@@ -872,7 +874,7 @@ class MeshNode:
     def tick(self, now: int) -> list[bytes]:
         """The packets to put on the air now: beacons, relays and originated traffic at the channel rate."""
         if now >= self._next_beacon:
-            self._next_beacon = now + self.beacon_period_usec
+            self._next_beacon = float(now + self.beacon_period_usec)
             self.neighbours.prune(now)
             self.lsdb.prune(now)
             ratios = self.neighbours.ratios()

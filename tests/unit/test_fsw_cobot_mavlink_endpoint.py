@@ -53,14 +53,7 @@ class Recording:
 @pytest.fixture(scope="module")
 def recording():
     cl = ClosedLoop(fsw_overrides=OVERRIDES)
-    steps = []
-    sense = cl.vehicle.sense
-
-    def recorded(time_usec, dt):
-        steps.append(sense(time_usec, dt))
-        return steps[-1]
-
-    cl.vehicle.sense = recorded
+    steps = cl.sensed = []
     try:
         cl.run(GROUND_S)
         takeoff_at = len(steps)

@@ -549,14 +549,13 @@ def test_asked_with_the_time_routes_follow_the_link_state_at_most_every_interval
     assert router.next_hop(3, 510_000) == 2  # no route to it: looked for at once
 
 
-def test_a_neighbour_on_a_good_link_is_its_own_next_hop_without_a_search(monkeypatch):
+def test_a_neighbour_on_a_good_link_is_its_own_next_hop_without_a_search():
     neighbours, lsdb = NeighbourTable(10**9), LinkStateDb(10**9)
     neighbours.heard(2, 0, 0)
     lsdb.update(2, 0, Beacon({1: 0.5}, frozenset()), 0)  # ETX 2: no path of two hops is shorter
     router = Router(1, neighbours, lsdb)
-    monkeypatch.setattr(router, "_compute", lambda: pytest.fail("searched"))
     assert router.next_hop(2, 0) == 2
-    monkeypatch.undo()
+    assert router.searches == 0
     lsdb.update(2, 1, Beacon({1: 0.4, 3: 1.0}, frozenset()), 0)
     lsdb.update(3, 0, Beacon({1: 1.0, 2: 1.0}, frozenset()), 0)
     neighbours.heard(3, 0, 0)

@@ -1,0 +1,101 @@
+"""Compile the hot modules of a Cobot-step with mypyc (`make` runs this before `run` and `test`).
+
+A lockstep step runs each Cobot's estimator and controllers and the simulator's sensor, motor
+and battery models 250 times a simulated second; as CPython bytecode they are most of a step's
+cost. mypyc compiles these modules (plain typed Python, unchanged) to C extension modules placed
+beside their sources, and `fsw/native.json` records the source each was compiled from, so that
+`fsw.core.native` falls back to the sources when one has been edited since. Nothing is compiled
+again while the manifest matches. Without a C compiler, or when mypy finds a type error in one
+of them, the build says why and the swarm runs as plain Python (exit status 0 either way).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import warnings
+from pathlib import Path
+
+os.environ["SHAPESHIFTER_NATIVE"] = "0"  # this script reads the sources it compiles: no warning that they changed
+from fsw.core.native import MANIFEST, ROOT, compiled_beside, digest, stale
+
+MODULES = [
+    "fsw/core/rotation.py",
+    "fsw/core/radio.py",
+    "hil/contract.py",
+    "fsw/cobot/estimator.py",
+    "fsw/cobot/control/rate.py",
+    "fsw/cobot/control/attitude.py",
+    "fsw/cobot/control/allocation.py",
+    "fsw/cobot/control/position.py",
+    "fsw/cobot/control/trajectory.py",
+    "fsw/cobot/land_detector.py",
+    "fsw/cobot/failure_detector.py",
+    "sim_bridge/sensors.py",
+    "sim_bridge/airframe.py",
+    "sim_bridge/battery.py",
+    "sim_bridge/vehicle.py",
+]
+GROUP = "fsw.native"  # the shared library of the group: fsw/native__mypyc.*.so
+MYPY_FLAGS = ["--ignore-missing-imports", "--follow-imports=silent"]
+BUILD_DIR = ROOT / "build" / "native"
+
+
+def module_name(source: str) -> str:
+    return source.removesuffix(".py").replace("/", ".")
+
+
+def wanted() -> dict[str, dict[str, str]]:
+    return {module_name(s): {"source": s, "sha256": digest(ROOT / s)} for s in MODULES}
+
+
+def remove_built() -> None:
+    """The manifest first (the sources win from then on), then every extension of the group."""
+    MANIFEST.unlink(missing_ok=True)
+    for source in MODULES + ["fsw/native__mypyc.py"]:
+        for built in (ROOT / source).parent.glob(Path(source).stem + ".*.so"):
+            built.unlink()
+
+
+def build() -> None:
+    from mypyc.build import mypycify
+    from setuptools import setup
+
+    warnings.filterwarnings("ignore", module="setuptools")  # it reads our pyproject.toml, which it need not
+    setup(name="shapeshifter-native", ext_modules=mypycify(MYPY_FLAGS + MODULES, group_name=GROUP, opt_level="3"),
+          script_args=["--quiet", "build_ext", "--inplace", "--build-temp", str(BUILD_DIR / "temp"),
+                       "--build-lib", str(BUILD_DIR / "lib")])
+
+
+def main() -> int:
+    modules = wanted()
+    try:
+        if json.loads(MANIFEST.read_text())["modules"] == modules and not stale(modules, ROOT):
+            return 0  # compiled from these very sources
+    except (OSError, ValueError, KeyError):
+        pass
+    remove_built()
+    print(f"build_native: compiling {len(MODULES)} modules with mypyc (about a minute)...", flush=True)
+    try:
+        build()
+    except (Exception, SystemExit) as exc:  # setuptools reports a failed compile as SystemExit
+        remove_built()
+        why = f"exit status {exc.code}, its errors above" if isinstance(exc, SystemExit) else str(exc)
+        print(f"build_native: not compiled ({why}); the swarm runs as plain Python", file=sys.stderr)
+        return 0
+    finally:
+        shutil.rmtree(BUILD_DIR, ignore_errors=True)
+    missing = [s for s in MODULES if not compiled_beside(ROOT / s)]
+    if missing:
+        remove_built()
+        print(f"build_native: no extension for {', '.join(missing)}; the swarm runs as plain Python", file=sys.stderr)
+        return 0
+    MANIFEST.write_text(json.dumps({"modules": modules}, indent=1) + "\n")
+    print(f"build_native: compiled into {GROUP} ({MANIFEST.relative_to(ROOT)})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
