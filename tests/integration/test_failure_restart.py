@@ -8,6 +8,7 @@ import asyncio
 import os
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -17,7 +18,7 @@ from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPla
 from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
-from tests.integration.ground import first, mavsdk_drone, pid_of_cobot, wait_text
+from tests.integration.ground import first, mavsdk_drone, pid_of_cobot, read_tlog_texts, wait_text
 
 pytestmark = pytest.mark.integration
 SWARM_ARGS = ["--process-per-cobot"]
@@ -28,29 +29,24 @@ SYSID = 4
 async def test_motor_off_terminates_when_configured(swarm):
     async with mavsdk_drone(SYSID) as drone:
         telemetry, action, param = TelemetryAsync(drone), ActionAsync(drone), ParamAsync(drone)
-        texts = []
-
-        async def watch():
-            async for t in telemetry.subscribe_status_text():
-                texts.append(t.text)
-
-        watcher = asyncio.ensure_future(watch())
-        try:
-            await param.set_param_int("SYS_FAILURE_EN", 1)
-            await param.set_param_int("COM_ACT_FAIL_ACT", 4)  # terminate on a motor failure
-            failure = FailureAsync(drone)  # it reads SYS_FAILURE_EN when it is created
-            await first(telemetry.subscribe_health(), lambda h: h.is_armable, 60)
-            await action.arm()
-            await action.takeoff()
-            await first(telemetry.subscribe_position(), lambda p: p.relative_altitude_m > 2.0, 60)
-            await failure.inject(FailureUnit.SYSTEM_MOTOR, FailureType.OFF, 1)
-            await first(telemetry.subscribe_position(), lambda p: p.relative_altitude_m < 0.4, 60)  # it falls
-            await asyncio.sleep(1.0)
-        finally:
-            watcher.cancel()
-        assert any(t.startswith("Injected: motor off") for t in texts), texts
-        assert "Flight termination active" in texts, texts
-        assert any("motor failure" in t for t in texts), texts
+        await param.set_param_int("SYS_FAILURE_EN", 1)
+        await param.set_param_int("COM_ACT_FAIL_ACT", 4)  # terminate on a motor failure
+        failure = FailureAsync(drone)  # it reads SYS_FAILURE_EN when it is created
+        await first(telemetry.subscribe_health(), lambda h: h.is_armable, 60)
+        await action.arm()
+        await action.takeoff()
+        await first(telemetry.subscribe_position(), lambda p: p.relative_altitude_m > 2.0, 60)
+        await failure.inject(FailureUnit.SYSTEM_MOTOR, FailureType.OFF, 1)
+        await first(telemetry.subscribe_position(), lambda p: p.relative_altitude_m < 0.4, 60)  # it falls
+    # what it said, from its flight log: a STATUSTEXT is sent once, and the radio may lose it
+    texts: list[str] = []
+    deadline = time.monotonic() + 30
+    while "Flight termination active" not in texts:
+        assert time.monotonic() < deadline, texts
+        await asyncio.sleep(0.5)
+        texts = read_tlog_texts(swarm["run_dir"], SYSID)
+    assert any(t.startswith("Injected: motor off") for t in texts), texts
+    assert any("motor failure" in t for t in texts), texts
 
 
 async def test_params_and_mission_survive_a_restart(swarm):
