@@ -24,6 +24,8 @@ from fsw.core.native import MANIFEST, ROOT, compiled_beside, digest, stale
 MODULES = [
     "fsw/core/rotation.py",
     "fsw/core/radio.py",
+    "fsw/core/radio_port.py",
+    "fsw/core/bus.py",
     "hil/contract.py",
     "fsw/cobot/estimator.py",
     "fsw/cobot/control/rate.py",
@@ -33,6 +35,8 @@ MODULES = [
     "fsw/cobot/control/trajectory.py",
     "fsw/cobot/land_detector.py",
     "fsw/cobot/failure_detector.py",
+    "fsw/cobot/power.py",
+    "fsw/cobot/telemetry.py",
     "sim_bridge/sensors.py",
     "sim_bridge/airframe.py",
     "sim_bridge/battery.py",

@@ -16,6 +16,7 @@ import copy
 import math
 import random
 from dataclasses import replace
+from typing import cast
 
 from fsw.cobot.commander import Answer
 from fsw.core.geo import GeoOrigin
@@ -171,7 +172,7 @@ class FailureInjector:
             elif kind == OFF:
                 out[i] = 0.0
             else:
-                out[i] = self._last.setdefault(key, value)
+                out[i] = cast(float, self._last.setdefault(key, value))
         return out
 
     def _sensor(self, unit: int, value):

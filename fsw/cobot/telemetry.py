@@ -204,9 +204,9 @@ class Telemetry:
             mask |= YAW_IGNORE
         if math.isnan(sp.yaw_rate):
             mask |= YAW_RATE_IGNORE
-        values = [0.0 if math.isnan(v) else v for v in sp.pos + sp.vel + sp.acc]
+        w = [0.0 if math.isnan(x) else x for x in sp.pos + sp.vel + sp.acc]
         return self.codec.mav.position_target_local_ned_encode(
-            fsw.now // 1000, mav.MAV_FRAME_LOCAL_NED, mask, *values,
+            fsw.now // 1000, mav.MAV_FRAME_LOCAL_NED, mask, w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8],
             0.0 if math.isnan(sp.yaw) else sp.yaw, 0.0 if math.isnan(sp.yaw_rate) else sp.yaw_rate)
 
     def _global_position(self) -> MAVLinkMessage | None:

@@ -16,6 +16,7 @@ packet) and is taken when a node polls.
 from __future__ import annotations
 
 import logging
+from typing import Any
 
 from fsw.core.faults import FaultError, FaultTable, decode_table
 from fsw.core.keys import Keys, radio_node_name
@@ -74,7 +75,9 @@ class Air:
         self._ports.pop(port.node_id, None)
 
     def _subscribe(self, port: RadioPort) -> None:
-        self._transport.latest(self._keys.sim_links_of(port.node_name), into=port.link_table)
+        t, keys = self._transport, self._keys
+        assert t is not None and keys is not None, "subscribed only once open"
+        t.latest(keys.sim_links_of(port.node_name), into=port.link_table)
 
     def _take_faults(self, payload: bytes) -> None:
         try:
@@ -101,9 +104,10 @@ class Air:
     def _publisher(self, sender: RadioPort, hop: int) -> Publisher:
         pub = self._pubs.get((sender.node_id, hop))
         if pub is None:
-            key = (self._keys.radio(sender.node_name) if hop == BROADCAST
-                   else self._keys.radio_to(sender.node_name, radio_node_name(hop)))
-            pub = self._pubs[(sender.node_id, hop)] = self._transport.publisher(key)
+            t, keys = self._transport, self._keys
+            assert t is not None and keys is not None, "transmits to other processes only once open"
+            key = keys.radio(sender.node_name) if hop == BROADCAST else keys.radio_to(sender.node_name, radio_node_name(hop))
+            pub = self._pubs[(sender.node_id, hop)] = t.publisher(key)
         return pub
 
     def pump(self) -> None:
@@ -146,7 +150,8 @@ class RadioPort:
         not a clean SS_RADIO_LINK frame, so that it is counted."""
         frames, bad, end = split_frames(payload)
         if bad or end != len(payload) or any(f.msg_id != _LINK.id for f in frames):
-            msgs = [m for m in self._links_parser.parse(payload) if m.get_msgId() == mav.MAVLINK_MSG_ID_SS_RADIO_LINK]
+            msgs: list[Any] = [m for m in self._links_parser.parse(payload)
+                               if m.get_msgId() == mav.MAVLINK_MSG_ID_SS_RADIO_LINK]
             self.links.update(msgs, msgs[0].time_usec if msgs else self._now)
             return
         entries = [_LINK.values(f.payload) for f in frames]
@@ -175,8 +180,8 @@ class RadioPort:
             for packet in heard:
                 delivered += self.mesh.hear(packet, now)
         delivered += self.mesh.arrivals(now)
-        for packet in self.mesh.tick(now):
-            self._air.transmit(self, packet)
+        for data in self.mesh.tick(now):
+            self._air.transmit(self, data)
         self._log_fault_changes(now)
         return delivered
 
