@@ -36,6 +36,7 @@ MODULES = [
     "fsw/cobot/land_detector.py",
     "fsw/cobot/failure_detector.py",
     "fsw/cobot/power.py",
+    "fsw/cobot/flight.py",
     "fsw/cobot/telemetry.py",
     "sim_bridge/sensors.py",
     "sim_bridge/airframe.py",

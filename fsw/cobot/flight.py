@@ -48,12 +48,16 @@ Z_AXIS = (0.0, 0.0, 1.0)
 Setpoint = PositionSetpoint | AttitudeSetpoint | RateSetpoint
 
 
+def per_axis(p: ParamStore, name: str) -> tuple[float, float, float]:
+    """The roll, pitch and yaw parameters of a pattern such as "MC_{}RATE_P"."""
+    return float(p[name.format("ROLL")]), float(p[name.format("PITCH")]), float(p[name.format("YAW")])
+
+
 def rate_gains(p: ParamStore) -> RateGains:
-    axes = ("ROLL", "PITCH", "YAW")
     return RateGains(
-        p=tuple(p[f"MC_{a}RATE_P"] for a in axes),
-        i=tuple(p[f"MC_{a}RATE_I"] for a in axes),
-        d=tuple(p[f"MC_{a}RATE_D"] for a in axes),
+        p=per_axis(p, "MC_{}RATE_P"),
+        i=per_axis(p, "MC_{}RATE_I"),
+        d=per_axis(p, "MC_{}RATE_D"),
         int_lim=(p["MC_RR_INT_LIM"], p["MC_PR_INT_LIM"], p["MC_YR_INT_LIM"]),
     )
 
@@ -114,7 +118,8 @@ class FlightSoftware:
     def _build_controllers(self) -> None:
         p = self.p
         self.position = PositionController(position_gains(p))
-        rate_max = tuple(math.radians(p[f"MC_{a}RATE_MAX"]) for a in ("ROLL", "PITCH", "YAW"))
+        roll, pitch, yaw = per_axis(p, "MC_{}RATE_MAX")
+        rate_max = (math.radians(roll), math.radians(pitch), math.radians(yaw))
         self.attitude = AttitudeController((p["MC_ROLL_P"], p["MC_PITCH_P"], p["MC_YAW_P"]), p["MC_YAW_WEIGHT"], rate_max)
         self.rate = RateController(rate_gains(p))
         self.mixer = Mixer(rotors(p), airmode=p["MC_AIRMODE"] > 0)
@@ -169,6 +174,7 @@ class FlightSoftware:
         if refused is not None:
             return refused
         state = self.state.latest
+        assert state is not None, "checked by _refuse_unless_flying"
         xy, z = self._local(state.lat if math.isnan(lat) else lat, state.lon if math.isnan(lon) else lon,
                             state.alt if math.isnan(alt) else alt)
         self.navigator.reposition(state, xy, z, yaw)
@@ -188,10 +194,11 @@ class FlightSoftware:
         refused = self._refuse_unless_holding("Comm chain", change_mode=True)
         if refused is not None:
             return refused
-        home = self.home.latest
+        home, state = self.home.latest, self.state.latest
+        assert home is not None and state is not None, "checked by _refuse_unless_flying"
         entrance, _ = self._local(lat, lon, home.alt)
         plan = station(entrance, heading, int(place), spacing, approach)
-        self.navigator.follow(self.state.latest, plan.route, home.pos[2] - altitude)
+        self.navigator.follow(state, list(plan.route), home.pos[2] - altitude)
         return Answer(RESULT_ACCEPTED, f"Comm chain: station {int(place)} at {plan.depth:.0f} m")
 
     def _refuse_unless_flying(self, what: str) -> Answer | None:
@@ -213,12 +220,15 @@ class FlightSoftware:
         answer = cmd.request_mode(NavState.AUTO_LOITER)
         if not answer.ok:
             return answer
-        self._follow_mode(self.state.latest)
+        state = self.state.latest
+        assert state is not None, "checked by _refuse_unless_flying"
+        self._follow_mode(state)
         return None
 
     def _local(self, lat: float, lon: float, alt: float) -> tuple[tuple[float, float], float]:
         """Local (north, east) and down of a global position, through home's geodetic origin."""
         home = self.home.latest
+        assert home is not None, "checked by _refuse_unless_flying"
         north, east, up = GeoOrigin(home.lat, home.lon, home.alt).to_local(lat, lon, alt)
         return (home.pos[0] + north, home.pos[1] + east), home.pos[2] - up
 
