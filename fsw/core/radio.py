@@ -832,7 +832,7 @@ class MeshNode:
         self.beacon_period_usec = beacon_period_usec
         self.max_hops = max_hops
         self._seq = {DATA: 0, BEACON: 0}
-        self._next_beacon = -math.inf
+        self._next_beacon = 0  # simulation time starts at 0: the first tick beacons
         self._rate_key: tuple | None = None
         self._rate = float(NOMINAL_BANDWIDTH)
 
@@ -874,7 +874,7 @@ class MeshNode:
     def tick(self, now: int) -> list[bytes]:
         """The packets to put on the air now: beacons, relays and originated traffic at the channel rate."""
         if now >= self._next_beacon:
-            self._next_beacon = float(now + self.beacon_period_usec)
+            self._next_beacon = now + self.beacon_period_usec
             self.neighbours.prune(now)
             self.lsdb.prune(now)
             ratios = self.neighbours.ratios()

@@ -23,6 +23,7 @@ from fsw.core.keys import Keys, radio_node_name
 from fsw.core.mavlink import Codec, DatagramParser, WireFormat, mav, split_frames
 from fsw.core.radio import (
     BROADCAST, Link, LinkFaults, LinkStats, LinkTable, MeshNode, Packet, RadioError, decode_packet, encode_link_stats,
+    next_hop_of,
 )
 from fsw.core.transport import Inbox, Latest, Publisher, Transport
 
@@ -94,12 +95,13 @@ class Air:
 
     def transmit(self, sender: RadioPort, packet: bytes) -> None:
         """Put one of `sender`'s packets on the air: every other node hears it."""
-        decoded = decode_packet(packet)  # once for all the process's receivers
-        for port in self._ports.values():
-            if port is not sender:
-                port.heard.append(decoded)
+        if len(self._ports) > 1:
+            decoded = decode_packet(packet)  # once for all the process's receivers
+            for port in self._ports.values():
+                if port is not sender:
+                    port.heard.append(decoded)
         if self._transport is not None:
-            self._publisher(sender, decoded.next_hop).put(packet)
+            self._publisher(sender, next_hop_of(packet)).put(packet)
 
     def _publisher(self, sender: RadioPort, hop: int) -> Publisher:
         pub = self._pubs.get((sender.node_id, hop))

@@ -8,7 +8,6 @@ import asyncio
 import os
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
@@ -18,7 +17,8 @@ from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPla
 from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
-from tests.integration.ground import first, mavsdk_drone, pid_of_cobot, read_tlog_texts, wait_text
+from fsw.core.tlog import FLUSH_INTERVAL_USEC
+from tests.integration.ground import SwarmClock, first, mavsdk_drone, pid_of_cobot, read_tlog_texts, wait_text
 
 pytestmark = pytest.mark.integration
 SWARM_ARGS = ["--process-per-cobot"]
@@ -38,13 +38,19 @@ async def test_motor_off_terminates_when_configured(swarm):
         await first(telemetry.subscribe_position(), lambda p: p.relative_altitude_m > 2.0, 60)
         await failure.inject(FailureUnit.SYSTEM_MOTOR, FailureType.OFF, 1)
         await first(telemetry.subscribe_position(), lambda p: p.relative_altitude_m < 0.4, 60)  # it falls
-    # what it said, from its flight log: a STATUSTEXT is sent once, and the radio may lose it
-    texts: list[str] = []
-    deadline = time.monotonic() + 30
-    while "Flight termination active" not in texts:
-        assert time.monotonic() < deadline, texts
-        await asyncio.sleep(0.5)
+    # what it said, from its flight log: a STATUSTEXT is sent once, and the radio may lose it; the
+    # log reaches the file within FLUSH_INTERVAL_USEC of simulation time
+    clock = SwarmClock(asyncio.get_running_loop())
+    try:
+        assert await clock.next_tick(10), "no simulation clock"
+        deadline = clock.usec + 3 * FLUSH_INTERVAL_USEC
         texts = read_tlog_texts(swarm["run_dir"], SYSID)
+        while "Flight termination active" not in texts:
+            assert clock.usec < deadline, texts
+            assert await clock.until(clock.usec + FLUSH_INTERVAL_USEC // 2, 10), "the simulation clock stalled"
+            texts = read_tlog_texts(swarm["run_dir"], SYSID)
+    finally:
+        clock.close()
     assert any(t.startswith("Injected: motor off") for t in texts), texts
     assert any("motor failure" in t for t in texts), texts
 
