@@ -14,6 +14,7 @@ import pytest
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.failure import FailureAsync, FailureType, FailureUnit
 from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
+from mavsdk.plugins.mission import MissionError, MissionResult
 from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
@@ -64,7 +65,13 @@ async def test_params_and_mission_survive_a_restart(swarm):
         home = await first(telemetry.subscribe_home(), lambda h: True, 10)
         plan = MissionPlan([MissionItem(latitude_deg=home.latitude_deg + 2e-5, longitude_deg=home.longitude_deg,
                                         relative_altitude_m=4.0, is_fly_through=True)])
-        await mission.upload_mission(plan)
+        for attempt in range(3):  # MAVSDK gives up on wall-clock time-outs: a ground script uploads again
+            try:
+                await mission.upload_mission(plan)
+                break
+            except MissionError as exc:
+                if exc.result is not MissionResult.TIMEOUT or attempt == 2:
+                    raise
     pid = pid_of_cobot(swarm["children"], SYSID)
     cmdline = [a.decode() for a in Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0") if a]
     os.kill(pid, signal.SIGTERM)
