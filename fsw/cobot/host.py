@@ -7,7 +7,8 @@ telemetry, logs). An exception in one Cobot stops that Cobot alone: it is closed
 every later step, and reported through `on_failure`; the others go on. `run_host` is the thin
 Zenoh wrapper: per Cobot a presence token `alive/cobot-K` (supervisors) and `hosted/<host>/cobot-K`
 (the simulator's lockstep roster), one subscription `hil/<host>/sensor` kept in a one-slot
-mailbox (a host that falls behind skips to the newest step), one publisher `hil/<host>/actuator`.
+mailbox (a host that falls behind skips to the newest step), one publisher `hil/<host>/actuator`,
+and after each step one put of its Cobots' radio transmissions on `radio/<host>`.
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ class CobotHost:
         if not sysids or len(set(sysids)) != len(sysids):
             raise ValueError(f"a host needs distinct system ids, got {sysids}")
         self.name = host_name(sysids)
-        self.air = Air()
+        self.air = Air(self.name)
         self.cobots: dict[int, CobotNode] = {}
         self.failed: dict[int, str] = {}  # system id -> what stopped it
         self.on_failure: Callable[[int], None] = lambda sysid: None
@@ -148,6 +149,7 @@ def run_host(host: CobotHost, transport: Transport, keys: Keys, stop: threading.
                 actuator.put(answer)
             for cobot, frames in host.after_step():
                 status[cobot.sysid].put(frames)
+            host.air.flush()
     finally:
         host.close()
     if not host.cobots:

@@ -29,13 +29,9 @@ class Keys:
         """The actuator answers of every Cobot of `host` for one step (host -> sim)."""
         return f"{self.root}/hil/{host}/actuator"
 
-    def radio(self, node: str) -> str:
-        """What `node` transmits for every radio in range: beacons and floods."""
-        return f"{self.root}/radio/{node}"
-
-    def radio_to(self, node: str, next_hop: str) -> str:
-        """What `node` transmits for one radio, `next_hop`: unicast, which no other radio takes in."""
-        return f"{self.root}/radio/{node}/{next_hop}"
+    def radio(self, process: str) -> str:
+        """What the radio nodes of `process` (a host, the homebase) transmitted in one step."""
+        return f"{self.root}/radio/{process}"
 
     def status(self, node: str) -> str:
         return f"{self.root}/status/{node}"

@@ -85,6 +85,26 @@ def decode_packet(data: bytes) -> Packet:
     return Packet(kind, src, dst, tx, next_hop, seq, ttl, bytes(data[HEADER.size:]))
 
 
+def decode_packets(data: bytes) -> tuple[list[Packet], RadioError | None]:
+    """The packets of one process's transmissions in a step, sent back to back (each header says
+    its length), and the error that ended the split early: nothing after a bad header can be
+    found, so the rest of the batch is lost with it."""
+    packets: list[Packet] = []
+    at, end = 0, len(data)
+    while at < end:
+        if end - at < HEADER.size:
+            return packets, RadioError(f"{end - at} stray bytes at offset {at}, shorter than a header")
+        stop = at + HEADER.size + HEADER.unpack_from(data, at)[-1]
+        if stop > end:
+            return packets, RadioError(f"packet at offset {at} claims {stop - at} bytes, {end - at} left")
+        try:
+            packets.append(decode_packet(data[at:stop]))
+        except RadioError as exc:
+            return packets, RadioError(f"packet at offset {at}: {exc}")
+        at = stop
+    return packets, None
+
+
 def next_hop_of(packet: bytes) -> int:
     """The next_hop of an encoded packet, read without decoding it (what the air needs to know)."""
     return packet[_NEXT_HOP_AT]

@@ -3,14 +3,14 @@ node's radio around `radio.MeshNode`.
 
 A process holds one `Air` and one `RadioPort` per radio node it runs (a Cobot host many, the
 homebase one). A transmission reaches the other nodes of the same process directly, never through
-Zenoh, and the other processes through Zenoh: floods and beacons on `radio/<node>`, unicast on
-`radio/<node>/<next hop>`, and every process takes in both: the air is shared, so a unicast
-occupies the air of every node in range of its transmitter (carrier sense), though only its next
-hop receives it. What a node hears of what reaches it is its mesh layer's decision (`RadioRx`),
-from the simulator's propagation table (the node's share, `sim/links/<node>`) and the injected
-faults (`ctl/faults`), the same for a neighbour in the process as for one across the network.
-What arrives from other processes (packets, tables) waits in inboxes (no wake-up of the loop per
-packet) and is taken when a node polls.
+Zenoh, and the other processes through Zenoh: what the process's nodes transmitted in a step goes
+out as one message on `radio/<process>` (`flush`), and every process takes in every other's. The
+air is shared, so every transmission occupies the air of every node in range of its transmitter
+(carrier sense), a unicast too, though only its next hop receives it. What a node hears of what
+reaches it is its mesh layer's decision (`RadioRx`), from the simulator's propagation table (the
+node's share, `sim/links/<node>`) and the injected faults (`ctl/faults`), the same for a neighbour
+in the process as for one across the network. What arrives from other processes (packets,
+tables) waits in inboxes (no wake-up of the loop per packet) and is taken when a node polls.
 """
 
 from __future__ import annotations
@@ -19,11 +19,10 @@ import logging
 from typing import Any
 
 from fsw.core.faults import FaultError, FaultTable, decode_table
-from fsw.core.keys import Keys, radio_node_name
+from fsw.core.keys import Keys
 from fsw.core.mavlink import Codec, DatagramParser, WireFormat, mav, split_frames
 from fsw.core.radio import (
-    BROADCAST, Link, LinkFaults, LinkStats, LinkTable, MeshNode, Packet, RadioError, decode_packet, encode_link_stats,
-    next_hop_of,
+    BROADCAST, Link, LinkFaults, LinkStats, LinkTable, MeshNode, Packet, decode_packet, decode_packets, encode_link_stats,
 )
 from fsw.core.transport import Inbox, Latest, Publisher, Transport
 
@@ -34,16 +33,19 @@ _LINK_ORDER = tuple(_LINK.at[name] for name in Link._fields)  # wire tuple -> ra
 
 
 class Air:
-    """What the radios of one process hear: each other directly, other processes over Zenoh."""
+    """What the radios of one process hear: each other directly, other processes over Zenoh.
+    `name` (the process's) names its key, `radio/<name>`."""
 
-    def __init__(self) -> None:
+    def __init__(self, name: str) -> None:
+        self.name = name
         self._ports: dict[int, RadioPort] = {}
         self._transport: Transport | None = None
         self._keys: Keys | None = None
         self._remote = Inbox()
         self._fault_table = Latest()
         self._faults = FaultTable()  # the table in force, as taken last
-        self._pubs: dict[tuple[int, int], Publisher] = {}  # (transmitter, next hop or BROADCAST)
+        self._publisher: Publisher | None = None
+        self._outgoing: list[bytes] = []  # transmitted since the last flush, for other processes
         self._faults_parser = DatagramParser()
         self.malformed = 0  # packets from other processes that are not mesh packets
         self.bad_fault_tables = 0
@@ -56,7 +58,8 @@ class Air:
     def open(self, transport: Transport, keys: Keys) -> None:
         """Take in what other processes transmit, and the fault table, for every attached node."""
         self._transport, self._keys = transport, keys
-        transport.inbox(keys.radio("**"), into=self._remote)  # floods and unicast: all occupy the air
+        self._publisher = transport.publisher(keys.radio(self.name))
+        transport.inbox(keys.radio("*"), into=self._remote)  # floods and unicast: all occupy the air
         # not its own puts: a keeper that took back the table it republished would undo a change
         # crossing its republish on the wire, for good (it republishes what it holds)
         transport.latest(keys.ctl_faults, into=self._fault_table, remote_only=True)
@@ -94,23 +97,22 @@ class Air:
             port.set_faults(table)
 
     def transmit(self, sender: RadioPort, packet: bytes) -> None:
-        """Put one of `sender`'s packets on the air: every other node hears it."""
+        """Put one of `sender`'s packets on the air: every other node of the process hears it now,
+        the other processes at the next `flush`."""
         if len(self._ports) > 1:
             decoded = decode_packet(packet)  # once for all the process's receivers
             for port in self._ports.values():
                 if port is not sender:
                     port.heard.append(decoded)
-        if self._transport is not None:
-            self._publisher(sender, next_hop_of(packet)).put(packet)
+        if self._publisher is not None:
+            self._outgoing.append(packet)
 
-    def _publisher(self, sender: RadioPort, hop: int) -> Publisher:
-        pub = self._pubs.get((sender.node_id, hop))
-        if pub is None:
-            t, keys = self._transport, self._keys
-            assert t is not None and keys is not None, "transmits to other processes only once open"
-            key = keys.radio(sender.node_name) if hop == BROADCAST else keys.radio_to(sender.node_name, radio_node_name(hop))
-            pub = self._pubs[(sender.node_id, hop)] = t.publisher(key)
-        return pub
+    def flush(self) -> None:
+        """Send the step's transmissions to the other processes, as one message (a Zenoh put costs
+        far more than the bytes of a packet)."""
+        if self._outgoing and self._publisher is not None:
+            self._publisher.put(b"".join(self._outgoing))
+            self._outgoing.clear()
 
     def pump(self) -> None:
         """Hand what other processes transmitted, and the latest fault table, to every node."""
@@ -118,13 +120,13 @@ class Air:
         if table is not None:
             self._take_faults(table)
         for data in self._remote.drain():
-            try:
-                packet = decode_packet(data)  # once for all the process's receivers
-            except RadioError:
+            packets, error = decode_packets(data)  # once for all the process's receivers
+            if error is not None:
                 self.malformed += 1
-                continue
-            for port in self._ports.values():
-                port.heard.append(packet)
+                log.warning("radio batch from another process cut short: %s", error)
+            for packet in packets:
+                for port in self._ports.values():
+                    port.heard.append(packet)
 
 
 class RadioPort:

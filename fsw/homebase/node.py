@@ -37,7 +37,7 @@ class HomebaseNode:
         self.radio_parser = DatagramParser()
         self.instances = instances
         self.gateway = Gateway(self._to_swarm, self._on_local, port_offset=port_offset)
-        self.air = Air()
+        self.air = Air(HOMEBASE_NODE)
         self.radio = RadioPort(HOMEBASE_NODE, HOMEBASE_SYSID, HOMEBASE_SYSID, self.air)
         self.time_usec = 0
         self.radio_queue_full = 0
@@ -91,6 +91,7 @@ class HomebaseNode:
         self.time_usec = usec
         for delivered in self.radio.poll(self.time_usec):
             self._on_radio(delivered)
+        self.air.flush()
         self._keep_faults()
         if self.time_usec >= self._next_heartbeat:
             self._next_heartbeat = self.time_usec + HEARTBEAT_US

@@ -42,28 +42,23 @@ def two_sessions(loop):
             s.close()
 
 
-def test_inbox_takes_remote_floods_and_own_unicast_only():
+def test_inbox_takes_what_other_sessions_put_on_its_keys_only():
     async def run():
         with two_sessions(asyncio.get_running_loop()) as (other, me):
             keys = Keys("inbox-test")
-            inbox = me.inbox(keys.radio("*"), keys.radio_to("*", "cobot-2"))
-            mine = me.publisher(keys.radio("cobot-2"))
-            flood = other.publisher(keys.radio("cobot-1"))
-            for_me = other.publisher(keys.radio_to("cobot-1", "cobot-2"))
-            for_another = other.publisher(keys.radio_to("cobot-1", "cobot-3"))
+            inbox = me.inbox(keys.radio("*"))
+            mine = me.publisher(keys.radio("host-2"))
+            theirs = other.publisher(keys.radio("host-1"))
+            elsewhere = other.publisher(keys.status("host-1"))
             while not inbox.drain():  # the subscription has reached the other session
-                flood.put(b"probe")
+                theirs.put(b"probe")
                 await asyncio.sleep(0.01)
             mine.put(b"own")
-            flood.put(b"flood 1")
-            for_another.put(b"not for me")
-            for_me.put(b"unicast 1")
-            flood.put(b"flood 2")
-            for_me.put(b"unicast 2")
-            got = [p for p in await _collect_until(inbox, b"flood 2", b"unicast 2") if p != b"probe"]
-            assert [p for p in got if p.startswith(b"flood")] == [b"flood 1", b"flood 2"]
-            assert [p for p in got if p.startswith(b"unicast")] == [b"unicast 1", b"unicast 2"]
-            assert len(got) == 4, got  # neither our own put nor the unicast for cobot-3
+            theirs.put(b"step 1")
+            elsewhere.put(b"not radio")
+            theirs.put(b"step 2")
+            got = [p for p in await _collect_until(inbox, b"step 2") if p != b"probe"]
+            assert got == [b"step 1", b"step 2"]  # neither our own put nor another key
 
     asyncio.run(run())
 

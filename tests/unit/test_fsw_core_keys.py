@@ -16,7 +16,6 @@ def test_default_swarm_layout():
     assert k.hil_sensor("host-3") == "ss/titan/hil/host-3/sensor"
     assert k.hil_actuator("*") == "ss/titan/hil/*/actuator"
     assert k.radio("homebase") == "ss/titan/radio/homebase"
-    assert k.radio_to("cobot-2", "homebase") == "ss/titan/radio/cobot-2/homebase"
     assert k.status("sim") == "ss/titan/status/sim"
     assert k.clock == "ss/titan/sim/clock"
     assert k.sim_links == "ss/titan/sim/links"

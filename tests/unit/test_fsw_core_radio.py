@@ -14,7 +14,7 @@ from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.radio import (
     BEACON, BROADCAST, DATA, Beacon, HEADER, MAGIC, NOMINAL_BANDWIDTH, LinkFaults, LinkStateDb, LinkTable, MeshNode,
     NeighbourTable, Packet, RadioError, RadioRx, RadioTx, Router, SeenSet, channel_rate, decode_beacon, decode_packet,
-    encode_beacon, encode_link_stats, encode_packet, flip_bits, next_hop_of, select_relays,
+    decode_packets, encode_beacon, encode_link_stats, encode_packet, flip_bits, next_hop_of, select_relays,
 )
 
 HB = 200  # the homebase's radio node
@@ -74,6 +74,25 @@ def test_header_layout():
 def test_malformed_packets(raw, problem):
     with pytest.raises(RadioError, match=problem):
         decode_packet(raw)
+
+
+def test_a_step_of_packets_back_to_back_splits_by_their_headers():
+    packets = [Packet(DATA, 1, 2, 1, 2, 0, 8, b"one"), Packet(BEACON, 3, 255, 3, 255, 1, 1, b"\x00"),
+               Packet(DATA, 4, 2, 4, 2, 7, 8, b"")]
+    assert decode_packets(b"".join(map(encode_packet, packets))) == (packets, None)
+    assert decode_packets(b"") == ([], None)
+
+
+@pytest.mark.parametrize("tail, problem", [
+    (b"\xa1\x01\x01", "stray bytes at offset 14"),
+    (data(payload=b"long")[:-1], "claims 15 bytes, 14 left"),
+    (bytes([0xFD, DATA, 1, 2, 1, 2, 0, 0, 8, 0, 0]) + data(), "offset 14: bad magic"),  # nothing after it is found
+])
+def test_a_bad_packet_ends_the_split_and_keeps_what_came_before(tail, problem):
+    first = Packet(DATA, 1, 2, 1, 2, 0, 8, b"one")
+    packets, error = decode_packets(encode_packet(first) + tail)
+    assert packets == [first]
+    assert isinstance(error, RadioError) and problem in str(error)
 
 
 @pytest.mark.parametrize("packet", [

@@ -5,6 +5,7 @@ from fsw.core.faults import BLACKOUT, Fault, FaultTable, encode_table
 from fsw.core.mavlink import Codec
 from fsw.core.radio import BROADCAST
 from fsw.core.radio_port import Air, RadioPort
+from fsw.core.transport import Publisher
 from sim_bridge.radio_model import Link as SimLink, encode_link_frames, node_shares
 from tests.unit.test_fsw_core_radio import data, entry
 
@@ -12,7 +13,7 @@ STEP_US = 4000
 
 
 def ports(*nodes):
-    air = Air()
+    air = Air("host-test")
     return air, {n: RadioPort(f"cobot-{n}", n, n, air) for n in nodes}
 
 
@@ -75,14 +76,39 @@ def test_a_fault_table_reaches_every_node_and_cuts_them():
     assert [f.kind for _, f in p[2].fault_table] == [BLACKOUT]
 
 
-def test_what_arrives_from_other_processes_is_handed_to_every_node_and_bad_packets_counted():
+def test_what_arrives_from_other_processes_is_handed_to_every_node_and_a_bad_batch_counted():
     air, p = ports(1, 2)
-    air._remote._items.extend([data(tx=7, dst=BROADCAST, next_hop=BROADCAST), data(tx=7, dst=2, next_hop=2, seq=1),
-                               data(tx=7, dst=5, next_hop=5, seq=2), b"\xa1\x01"])
+    air._remote._items.extend([
+        data(tx=7, dst=BROADCAST, next_hop=BROADCAST) + data(tx=7, dst=2, next_hop=2, seq=1),  # one step of a process
+        data(tx=8, dst=5, next_hop=5, seq=2) + b"\xa1\x01"])  # a packet, then garbage
     air.pump()
     assert (len(p[1].heard), len(p[2].heard)) == (3, 3)
     assert air.malformed == 1 and air.dropped == 1
     assert p[2].heard[1].dst == 2  # handed over decoded, once for every receiver
+
+
+class Sent:
+    """Stands in for a Zenoh publisher: what was put."""
+
+    def __init__(self):
+        self.puts = []
+
+    def put(self, payload):
+        self.puts.append(payload)
+
+
+def test_a_step_of_transmissions_leaves_the_process_as_one_message():
+    air, p = ports(1, 2)
+    sent = Sent()
+    air._publisher = Publisher(sent)
+    packets = [data(tx=1, dst=BROADCAST, next_hop=BROADCAST), data(tx=2, dst=9, next_hop=9, seq=1)]
+    air.transmit(p[1], packets[0])
+    air.transmit(p[2], packets[1])
+    assert sent.puts == []  # nothing crosses Zenoh before the step ends
+    air.flush()
+    air.flush()  # an empty step sends nothing
+    assert sent.puts == [b"".join(packets)]
+    assert [len(p[1].heard), len(p[2].heard)] == [1, 1]  # the process's own nodes heard it at once
 
 
 def test_a_stopped_node_hears_nothing_more():
