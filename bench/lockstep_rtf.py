@@ -33,17 +33,29 @@ from fsw.homebase.gateway import GCS_REMOTE_PORT
 RESEND_S = 2.0  # a command lost on the radio (or its answer) is sent again after this
 
 
-def _cpu_seconds(pids: list[int]) -> float:
-    total = 0.0
+def _cpu_seconds(pids: list[int]) -> dict[int, float]:
+    """CPU seconds (user + system) each process has used so far."""
+    used = {}
     tick = os.sysconf("SC_CLK_TCK")
     for pid in pids:
         try:
             with open(f"/proc/{pid}/stat") as f:
                 fields = f.read().rsplit(")", 1)[1].split()
-            total += (int(fields[11]) + int(fields[12])) / tick
+            used[pid] = (int(fields[11]) + int(fields[12])) / tick
         except (OSError, IndexError):
             pass
-    return total
+    return used
+
+
+def _role(pid: int) -> str:
+    """What a process of the swarm is, from its command line: the module and its first option."""
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            argv = f.read().decode(errors="replace").split("\0")
+    except OSError:
+        return str(pid)
+    module = argv[argv.index("-m") + 1] if "-m" in argv else argv[0]
+    return " ".join([module.removeprefix("fsw."), *argv[argv.index("-m") + 2:][:2]]) if "-m" in argv else module
 
 
 def _rss_mb(pids: list[int]) -> float:
@@ -133,9 +145,10 @@ async def measure(cobots: int, window_s: float, join_timeout_s: float, hosting: 
                 await asyncio.sleep(0.5)
         await asyncio.sleep(2.0)  # let start-up transients pass
         pids = _children(proc.pid) + [proc.pid]
-        sim0, wall0, cpu0 = (clock.usec or 0), time.monotonic(), _cpu_seconds(pids)
+        roles = {pid: _role(pid) for pid in pids}
+        sim0, wall0, used0 = (clock.usec or 0), time.monotonic(), _cpu_seconds(pids)
         await asyncio.sleep(window_s)
-        sim1, wall1, cpu1 = (clock.usec or 0), time.monotonic(), _cpu_seconds(pids)
+        sim1, wall1, used1 = (clock.usec or 0), time.monotonic(), _cpu_seconds(pids)
         rss = _rss_mb(pids)
         hovering = sum(1 for a in altitudes.values() if hover is not None and abs(a - hover) < 0.3)
     finally:
@@ -143,10 +156,12 @@ async def measure(cobots: int, window_s: float, join_timeout_s: float, hosting: 
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=30)
     sim_s = (sim1 - sim0) * 1e-6
-    return {"cobots": cobots, "joined": joined, "hovering": hovering, "to_barrier_s": to_barrier, "rss_mb_per_cobot": rss / cobots,
+    by_process = {roles[pid]: used1[pid] - used0.get(pid, 0.0) for pid in used1}
+    cpu = sum(by_process.values())
+    return {"by_process": by_process, "cobots": cobots, "joined": joined, "hovering": hovering, "to_barrier_s": to_barrier, "rss_mb_per_cobot": rss / cobots,
             "rtf": sim_s / (wall1 - wall0),
-            "cpu_per_sim_s": (cpu1 - cpu0) / sim_s if sim_s > 0 else float("nan"),
-            "us_per_cobot_step": (cpu1 - cpu0) / max(sim_s * 250 * cobots, 1e-9) * 1e6}
+            "cpu_per_sim_s": cpu / sim_s if sim_s > 0 else float("nan"),
+            "us_per_cobot_step": cpu / max(sim_s * 250 * cobots, 1e-9) * 1e6}
 
 
 def main() -> int:
@@ -159,6 +174,7 @@ def main() -> int:
     hosting = parser.add_mutually_exclusive_group()
     hosting.add_argument("--hosts", type=int, default=None, help="host processes (default: the launcher's)")
     hosting.add_argument("--process-per-cobot", action="store_true", help="one process per Cobot")
+    parser.add_argument("--by-process", action="store_true", help="also print each process's CPU us per Cobot-step")
     args = parser.parse_args()
     flags = ["--process-per-cobot"] if args.process_per_cobot else []
     flags += ["--hosts", str(args.hosts)] if args.hosts else []
@@ -169,6 +185,9 @@ def main() -> int:
         r = asyncio.run(measure(n, args.window, 30 + 2.0 * n, hosting, args.speed, args.hover))
         print(f"{r['cobots']:>6} {r['joined']:>6} {r['hovering']:>8} {r['to_barrier_s']:>12.1f} {r['rtf']:>6.2f} {r['cpu_per_sim_s']:>14.2f} "
               f"{r['us_per_cobot_step']:>20.0f} {r['rss_mb_per_cobot']:>15.1f}", flush=True)
+        if args.by_process:
+            for role, seconds in sorted(r["by_process"].items(), key=lambda item: -item[1]):
+                print(f"{'':>8}{role:<40} {seconds / sum(r['by_process'].values()) * r['us_per_cobot_step']:8.0f} us per Cobot-step")
     return 0
 
 
