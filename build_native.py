@@ -23,6 +23,7 @@ from fsw.core.native import MANIFEST, ROOT, compiled_beside, digest, stale
 
 MODULES = [
     "fsw/core/rotation.py",
+    "fsw/core/mavlink.py",
     "fsw/core/radio.py",
     "fsw/core/radio_port.py",
     "fsw/core/bus.py",

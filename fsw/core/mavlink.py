@@ -10,7 +10,7 @@ everything that is not a valid frame of the dialect is counted and dropped.
 from __future__ import annotations
 
 import struct
-from typing import Iterable, NamedTuple
+from typing import Any, Iterable
 
 from fsw.core.dialect import shapeshifter as mav
 
@@ -54,11 +54,12 @@ class Codec:
         payload = payload.rstrip(b"\x00") or b"\x00"  # MAVLink 2 drops trailing zeros, keeps one byte
         msg_id = fmt.id
         header = _V2_HEADER.pack(_V2, len(payload), 0, 0, seq, self.sysid, self.compid, msg_id & 0xFFFF, msg_id >> 16)
-        crc = mav.mcrf4xx(fmt.crc_extra, mav.mcrf4xx(payload, mav.mcrf4xx(header[1:], 0xFFFF)))
+        crc = _crc16(fmt.crc_extra, _crc16(payload, _crc16(header[1:], 0xFFFF)))
         return header + payload + _CRC.pack(crc)
 
 
-_V2 = mav.PROTOCOL_MARKER_V2
+_V2: int = mav.PROTOCOL_MARKER_V2
+_crc16 = mav.mcrf4xx
 _V2_HEADER = struct.Struct("<BBBBBBBHB")  # magic, len, incompat, compat, seq, sys, comp, msgid low 16, high 8
 _CRC = struct.Struct("<H")
 
@@ -68,15 +69,16 @@ class WireFormat:
     that read or write a few fields of known messages without building message objects.
     `at[name]` is the index of a field's (first) value in that tuple."""
 
-    def __init__(self, msgtype):
-        self.id = msgtype.id
-        self.struct = msgtype.unpacker
+    def __init__(self, msgtype: Any) -> None:
+        self.id: int = msgtype.id
+        self.struct: struct.Struct = msgtype.unpacker
         self.size = self.struct.size
         self.crc_extra = bytes([msgtype.crc_extra])
-        self.lengths = dict(zip(msgtype.ordered_fieldnames, msgtype.lengths))
-        starts = [sum(msgtype.lengths[:j]) for j in range(len(msgtype.lengths))]
-        self.at = dict(zip(msgtype.ordered_fieldnames, starts))
-        self._width = sum(msgtype.lengths)
+        lengths: list[int] = msgtype.lengths
+        self.lengths: dict[str, int] = dict(zip(msgtype.ordered_fieldnames, lengths))
+        starts = [sum(lengths[:j]) for j in range(len(lengths))]
+        self.at: dict[str, int] = dict(zip(msgtype.ordered_fieldnames, starts))
+        self._width = sum(lengths)
 
     def require_order(self, *names: str) -> "WireFormat":
         """Check that the wire order of the fields is `names` (for code that packs the wire tuple
@@ -85,15 +87,15 @@ class WireFormat:
             raise ValueError(f"wire order of message {self.id} is {tuple(self.at)}, code expects {names}")
         return self
 
-    def values(self, payload: bytes) -> tuple:
+    def values(self, payload: bytes) -> tuple[Any, ...]:
         """The wire values of a (possibly truncated) payload."""
         if len(payload) < self.size:
             payload += bytes(self.size - len(payload))
         return self.struct.unpack_from(payload)
 
-    def payload(self, fields: dict) -> bytes:
+    def payload(self, fields: dict[str, Any]) -> bytes:
         """The full (untruncated) payload of `fields`."""
-        flat = [0] * self._width
+        flat: list[Any] = [0] * self._width
         at, lengths = self.at, self.lengths
         for name, value in fields.items():
             i = at[name]
@@ -104,37 +106,41 @@ class WireFormat:
         return self.struct.pack(*flat)
 
 
-class Frame(NamedTuple):
+class Frame:
     """An unsigned MAVLink 2 frame of a known message, its CRC checked."""
 
-    msg_id: int
-    system: int
-    component: int
-    seq: int
-    payload: bytes  # as sent (MAVLink 2 may have cut trailing zeros)
-    start: int  # where the frame stands in its datagram
-    stop: int
+    def __init__(self, msg_id: int, system: int, component: int, seq: int, payload: bytes, start: int, stop: int):
+        self.msg_id = msg_id
+        self.system = system
+        self.component = component
+        self.seq = seq
+        self.payload = payload  # as sent (MAVLink 2 may have cut trailing zeros)
+        self.start = start  # where the frame stands in its datagram
+        self.stop = stop
+
+    def __repr__(self) -> str:
+        return f"Frame(msg_id={self.msg_id}, system={self.system}, component={self.component}, seq={self.seq}, " \
+               f"payload={self.payload!r}, start={self.start}, stop={self.stop})"
 
 
 def split_frames(data: bytes) -> tuple[list[Frame], int, int]:
     """The unsigned MAVLink 2 frames at the start of a datagram: (frames, frames dropped for an
     unknown id or a bad CRC, offset where the frames end). Splitting stops at the first byte that
     does not start such a frame (MAVLink 1, a signed frame, garbage) or at a frame cut short; the
-    caller decides what the rest is."""
+    caller decides what the rest is. The header's bytes are read one by one: a struct unpack and
+    a tuple cost more than the frame's CRC."""
     frames: list[Frame] = []
     bad, at, end = 0, 0, len(data)
-    crc16 = mav.mcrf4xx
     while end - at >= 12 and data[at] == _V2 and data[at + 2] == 0:
         stop = at + 12 + data[at + 1]
         if stop > end:
             break
-        _, _, _, _, seq, system, component, low, high = _V2_HEADER.unpack_from(data, at)
-        msg_id = low | high << 16
+        msg_id = data[at + 7] | data[at + 8] << 8 | data[at + 9] << 16
         plan = _plan(msg_id)
-        if plan is None or crc16(plan.wire.crc_extra, crc16(data[at + 1:stop - 2], 0xFFFF)) != _CRC.unpack_from(data, stop - 2)[0]:
+        if plan is None or _crc16(plan.wire.crc_extra, _crc16(data[at + 1:stop - 2], 0xFFFF)) != data[stop - 2] | data[stop - 1] << 8:
             bad += 1
         else:
-            frames.append(Frame(msg_id, system, component, seq, data[at + 10:stop - 2], at, stop))
+            frames.append(Frame(msg_id, data[at + 5], data[at + 6], data[at + 4], data[at + 10:stop - 2], at, stop))
         at = stop
     return frames, bad, at
 
@@ -146,29 +152,27 @@ class _Plan:
     reorder the wire order into declaration order, gather arrays, end strings at their NUL), with
     the per-call bookkeeping done here instead of on every frame."""
 
-    __slots__ = ("msgtype", "wire", "reorder", "arrays", "strings")
-
-    def __init__(self, msgtype):
+    def __init__(self, msgtype: Any) -> None:
         self.msgtype = msgtype
         self.wire = WireFormat(msgtype)
-        orders, lengths = msgtype.orders, msgtype.lengths
+        orders: list[int] = msgtype.orders
+        lengths: list[int] = msgtype.lengths
         self.arrays = sum(lengths) != len(lengths)
-        if self.arrays:
-            self.reorder = [(sum(lengths[:o]), lengths[o]) for o in orders]
-        else:
-            self.reorder = list(orders)
+        # per declared field: (where its first value stands in the wire tuple, how many values)
+        self.spans: list[tuple[int, int]] = [(sum(lengths[:o]), lengths[o]) for o in orders]
         self.strings: list[int] | None = None  # declaration indices of char fields, found on first use
 
-    def fields(self, payload: bytes) -> list:
+    def fields(self, payload: bytes) -> list[Any]:
         """The field values, in declaration order, of a payload as sent (cut or not)."""
         values = self.wire.values(payload)
+        fields: list[Any]
         if self.arrays:
             fields = []
-            for tip, length in self.reorder:
+            for tip, length in self.spans:
                 field = values[tip]
                 fields.append(field if length == 1 or isinstance(field, bytes) else list(values[tip:tip + length]))
         else:
-            fields = [values[i] for i in self.reorder]
+            fields = [values[tip] for tip, _ in self.spans]
         strings = self.strings
         if strings is None:
             strings = self.strings = [i for i, f in enumerate(fields) if isinstance(f, bytes)]
@@ -214,6 +218,7 @@ class DatagramParser:
     def _message(self, frame: Frame, data: bytes) -> MAVLinkMessage | None:
         """The message object of a split frame, as the dialect's decode builds it."""
         plan = _plan(frame.msg_id)
+        assert plan is not None, "split_frames keeps frames of known ids only"
         try:
             msg = plan.msgtype(*plan.fields(frame.payload))
         except (struct.error, TypeError, ValueError):
@@ -251,9 +256,9 @@ def frame_target(msg: MAVLinkMessage) -> tuple[int, int]:
     """(target_system, target_component) of a message; 0 means broadcast (mavlink-router rules)."""
     fields = msg.fieldnames
     if "target_system" in fields:
-        system = msg.target_system
+        system = getattr(msg, "target_system")
     else:  # MANUAL_CONTROL names its field `target`
-        system = msg.target if "target" in fields else 0
+        system = getattr(msg, "target") if "target" in fields else 0
     component = getattr(msg, "target_component", 0) if "target_component" in fields else 0
     return system, component
 
