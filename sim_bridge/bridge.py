@@ -1,10 +1,13 @@
 """The simulator loop: lockstep HIL with every live Cobot, physics, clock, radio links and status.
 
-Step k: sense every vehicle at t_k and publish, per host process, one message of its Cobots' HIL
-datagrams; wait until every barrier member (a Cobot, whichever host runs it) has answered t_k (or
-the barrier's deadline passes, dropping the silent ones with their motors cut); apply the motor
-commands; every SIM_RADIO_PERIOD publish the propagation table of t_k on `sim/links` (each radio
-node's share on `sim/links/<node>`); advance pybullet by dt. `speed` paces simulation time against
+Step k: sense the vehicles at t_k, host by host, and publish to each host, as soon as its Cobots
+are sensed, one message of their HIL datagrams; while the hosts step, publish every
+SIM_RADIO_PERIOD the propagation table of t_k on `sim/links` (each radio node's share on
+`sim/links/<node>`); apply each Cobot's motor commands as its answer to t_k arrives, until every
+barrier member (a Cobot, whichever host runs it) has answered (or the barrier's deadline passes,
+dropping the silent ones with their motors cut); advance pybullet by dt. The simulator's work
+that needs no answer is done while it would otherwise wait: the step's critical path is the
+sensing, the hosts' step, the last answers and pybullet. `speed` paces simulation time against
 wall time (0 = as fast as possible). Presence tokens `hosted/<host>/cobot-<sysid>` spawn vehicles
 and say which host steps them.
 """
@@ -71,6 +74,8 @@ class SimBridge:
         self.codec = Codec(SIM_SYSID, 0)
         self.dropped = 0  # actuator frames refused: malformed, or for a Cobot the host does not step
         self.time_usec = 0
+        self._applied: set[int] = set()  # vehicles whose motor commands for this step are applied
+        self._next_links = 0
         self._wake = threading.Event()  # set by every arrival in `_inbox` (Zenoh's threads)
         self._presence = Inbox(keyed=True, wake=self._wake)
         self._answers = Inbox(keyed=True, wake=self._wake)
@@ -119,8 +124,13 @@ class SimBridge:
             joined = self.barrier.answer(sysid, time_usec)
             if joined:
                 log.info("cobot %d joined the lockstep barrier", sysid)
-            if joined or time_usec == self.time_usec:
-                self.vehicles[sysid].set_controls(controls, armed)
+            if not (joined or time_usec == self.time_usec):
+                continue
+            vehicle = self.vehicles[sysid]
+            vehicle.set_controls(controls, armed)
+            if time_usec == self.time_usec and sysid not in self._applied:
+                vehicle.apply_controls(self.dt)
+                self._applied.add(sysid)
 
     # --- the loop ----------------------------------------------------------------------------
     def run(self, stop: threading.Event) -> int:
@@ -133,7 +143,6 @@ class SimBridge:
         status = t.publisher(self.keys.status(SIM_NODE))
         pace_wall, pace_sim = time.monotonic(), 0.0
         next_status = 0.0
-        next_links = 0
         step = 0
         try:
             while not stop.is_set():
@@ -141,14 +150,10 @@ class SimBridge:
                 if self.duration is not None and sim_t >= self.duration:
                     log.info("duration %.1f s reached", self.duration)
                     break
-                self._lockstep()
+                self._lockstep(links)
                 for sysid, vehicle in self.vehicles.items():
-                    if sysid not in self.host_of:
-                        vehicle.refresh()
-                    vehicle.apply_controls(self.dt)
-                if self.time_usec >= next_links:
-                    next_links += self.links_period_usec
-                    self._publish_links(links)
+                    if sysid not in self._applied:
+                        vehicle.apply_controls(self.dt)
                 self.world.step()
                 step += 1
                 self.time_usec = step * self.dt_usec
@@ -168,15 +173,23 @@ class SimBridge:
             self.world.close()
         return 0
 
-    def _lockstep(self) -> None:
-        """Publish step k to every host, then wait until every member answered it or the deadline."""
+    def _lockstep(self, links: Publisher) -> None:
+        """Publish step k to each host as soon as its Cobots are sensed, publish the propagation
+        table when due, then wait until every member answered or the deadline."""
+        self._applied.clear()
         self._drain()
-        batches: dict[str, list[tuple[int, bytes]]] = {}
+        by_host: dict[str, list[int]] = {}
         for sysid, host in self.host_of.items():
-            step = encode_step(self.codec, self.vehicles[sysid].sense(self.time_usec, self.dt))
-            batches.setdefault(host, []).append((sysid, step))
-        for host, entries in batches.items():
-            self.sensor_pubs[host].put(encode_batch(entries))
+            by_host.setdefault(host, []).append(sysid)
+        for host, sysids in by_host.items():
+            self.sensor_pubs[host].put(encode_batch(
+                (sysid, encode_step(self.codec, self.vehicles[sysid].sense(self.time_usec, self.dt))) for sysid in sysids))
+        for sysid, vehicle in self.vehicles.items():
+            if sysid not in self.host_of:
+                vehicle.refresh()
+        if self.time_usec >= self._next_links:
+            self._next_links += self.links_period_usec
+            self._publish_links(links)
         barrier = self.barrier
         barrier.begin_step(self.time_usec, time.monotonic())
         while barrier.members and not barrier.complete:
