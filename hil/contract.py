@@ -18,16 +18,17 @@ from __future__ import annotations
 import math
 import struct
 from dataclasses import dataclass
-from typing import Iterable
+from typing import Final, Iterable, cast
 
 from fsw.core.mavlink import Codec, Frame, WireFormat, mav, split_frames
 
 G_EARTH = 9.80665  # MAVLink's mG unit is defined on standard gravity
 
 # HIL_SENSOR fields_updated: accel, gyro, mag, abs pressure, pressure alt, temperature.
-_SENSOR_FIELDS = 0b111 | 0b111000 | 0b111000000 | 0x200 | 0x800 | 0x1000
-ACTUATOR_FLAG_LOCKSTEP = mav.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
-NUM_CONTROLS = 16
+_SENSOR_FIELDS: Final = 0b111 | 0b111000 | 0b111000000 | 0x200 | 0x800 | 0x1000
+ACTUATOR_FLAG_LOCKSTEP: Final[int] = mav.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
+NUM_CONTROLS: Final = 16
+_ARMED: Final[int] = mav.MAV_MODE_FLAG_SAFETY_ARMED
 
 
 @dataclass(slots=True)
@@ -96,40 +97,55 @@ BATTERY = WireFormat(mav.MAVLink_battery_status_message).require_order(
     "type", "battery_remaining", "time_remaining", "charge_state", "voltages_ext", "mode", "fault_bitmask")
 HIL_ACTUATORS = WireFormat(mav.MAVLink_hil_actuator_controls_message).require_order(
     "time_usec", "flags", "controls", "mode")
-_S, _Q, _G, _B, _A = HIL_SENSOR.at, HIL_STATE.at, HIL_GPS.at, BATTERY.at, HIL_ACTUATORS.at
-_UNUSED_CELLS = (65535,) * 9  # BATTERY_STATUS voltages of cells 2..10: not present
-_NO_EXT_CELLS = (0,) * 4
+# The wire tuples as the code reads them, in the order checked above: typed, they unpack into
+# native floats and ints (compiled, a lookup of a field's index by name costs more than the field).
+_SensorWire = tuple[int, float, float, float, float, float, float, float, float, float, float, float, float, float,
+                    int, int]
+_StateWire = tuple[int, float, float, float, float, float, float, float, int, int, int, int, int, int, int, int,
+                   int, int, int]
+_GpsWire = tuple[int, int, int, int, int, int, int, int, int, int, int, int, int, int, int]
+_SENSOR_ID: Final = HIL_SENSOR.id
+_STATE_ID: Final = HIL_STATE.id
+_GPS_ID: Final = HIL_GPS.id
+_BATTERY_ID: Final = BATTERY.id
+_ACTUATORS_ID: Final = HIL_ACTUATORS.id
+_BATTERY_VOLTAGE: Final = BATTERY.at["voltages"]  # of the first cell field: the pack's voltage
+_BATTERY_CURRENT: Final = BATTERY.at["current_battery"]
+_BATTERY_TEMPERATURE: Final = BATTERY.at["temperature"]
+_UNUSED_CELLS: Final = (65535,) * 9  # BATTERY_STATUS voltages of cells 2..10: not present
+_NO_EXT_CELLS: Final = (0,) * 4
+_MG: Final = G_EARTH / 1000  # m/s^2 per mG
 
 
 def encode_step(codec: Codec, step: SensorStep) -> bytes:
     imu, truth, t = step.imu, step.truth, step.time_usec
     accel, gyro, mag = imu.accel, imu.gyro, imu.mag
     assert accel is not None and gyro is not None and mag is not None, "the simulator fills every IMU field"
-    frames = [
-        codec.wire_frame(HIL_SENSOR, HIL_SENSOR.struct.pack(
-            t, *accel, *gyro, *mag, imu.abs_pressure_hpa, 0.0, imu.pressure_alt, imu.temperature_c,
-            _SENSOR_FIELDS, 0)),
-        codec.wire_frame(HIL_STATE, HIL_STATE.struct.pack(
-            t, *truth.q, *truth.rates, int(round(truth.lat_deg * 1e7)), int(round(truth.lon_deg * 1e7)),
-            int(round(truth.alt_m * 1000)), *(_clamp_i16(v * 100) for v in truth.vel_ned), 0, 0,
-            *(_clamp_i16(a / G_EARTH * 1000) for a in truth.accel_ned))),
-    ]
+    assert imu.abs_pressure_hpa is not None and imu.pressure_alt is not None, "the simulator fills every IMU field"
+    q, rates, vel, acc = truth.q, truth.rates, truth.vel_ned, truth.accel_ned
+    frames = codec.wire_frame(HIL_SENSOR, HIL_SENSOR.struct.pack(
+        t, accel[0], accel[1], accel[2], gyro[0], gyro[1], gyro[2], mag[0], mag[1], mag[2], imu.abs_pressure_hpa, 0.0,
+        imu.pressure_alt, imu.temperature_c, _SENSOR_FIELDS, 0))
+    frames += codec.wire_frame(HIL_STATE, HIL_STATE.struct.pack(
+        t, q[0], q[1], q[2], q[3], rates[0], rates[1], rates[2], round(truth.lat_deg * 1e7), round(truth.lon_deg * 1e7),
+        round(truth.alt_m * 1000), _clamp_i16(vel[0] * 100), _clamp_i16(vel[1] * 100), _clamp_i16(vel[2] * 100), 0, 0,
+        _clamp_i16(acc[0] / _MG), _clamp_i16(acc[1] / _MG), _clamp_i16(acc[2] / _MG)))
     fix = step.fix
     if fix is not None:
         vn, ve, vd = fix.vel_ned
         ground = math.hypot(vn, ve)
-        cog = int(round(math.degrees(math.atan2(ve, vn)) % 360 * 100)) if ground > 0.05 else 65535
-        frames.append(codec.wire_frame(HIL_GPS, HIL_GPS.struct.pack(
-            t, int(round(fix.lat_deg * 1e7)), int(round(fix.lon_deg * 1e7)), int(round(fix.alt_m * 1000)),
+        cog = round(math.degrees(math.atan2(ve, vn)) % 360 * 100) if ground > 0.05 else 65535
+        frames += codec.wire_frame(HIL_GPS, HIL_GPS.struct.pack(
+            t, round(fix.lat_deg * 1e7), round(fix.lon_deg * 1e7), round(fix.alt_m * 1000),
             _clamp_u16(fix.eph_m * 100), _clamp_u16(fix.epv_m * 100), _clamp_u16(ground * 100),
-            _clamp_i16(vn * 100), _clamp_i16(ve * 100), _clamp_i16(vd * 100), cog, 3, 10, 0, 0)))
+            _clamp_i16(vn * 100), _clamp_i16(ve * 100), _clamp_i16(vd * 100), cog, 3, 10, 0, 0))
     bat = step.battery
     if bat is not None:
-        frames.append(codec.wire_frame(BATTERY, BATTERY.struct.pack(
+        frames += codec.wire_frame(BATTERY, BATTERY.struct.pack(
             -1, -1, int(bat.temperature_c * 100), _clamp_u16(bat.voltage_v * 1000), *_UNUSED_CELLS,
             _clamp_i16(bat.current_a * 100), 0, mav.MAV_BATTERY_FUNCTION_ALL, mav.MAV_BATTERY_TYPE_LION, -1, 0, 0,
-            *_NO_EXT_CELLS, 0, 0)))
-    return b"".join(frames)
+            *_NO_EXT_CELLS, 0, 0))
+    return frames
 
 
 def step_frames(datagram: bytes) -> dict[int, Frame]:
@@ -139,34 +155,39 @@ def step_frames(datagram: bytes) -> dict[int, Frame]:
 
 def decode_step(datagram: bytes) -> SensorStep | None:
     """The step carried by one datagram, or None when it lacks HIL_SENSOR or ground truth (or they
-    disagree on the time)."""
-    frames = step_frames(datagram)
-    sensor, state, gps, bat = (frames.get(f.id) for f in (HIL_SENSOR, HIL_STATE, HIL_GPS, BATTERY))
+    disagree on the time). The last frame of each message counts."""
+    sensor = state = gps = bat = None
+    for frame in split_frames(datagram)[0]:
+        msg_id = frame.msg_id
+        if msg_id == _SENSOR_ID:
+            sensor = frame
+        elif msg_id == _STATE_ID:
+            state = frame
+        elif msg_id == _GPS_ID:
+            gps = frame
+        elif msg_id == _BATTERY_ID:
+            bat = frame
     if sensor is None or state is None:
         return None
-    s, q = HIL_SENSOR.values(sensor.payload), HIL_STATE.values(state.payload)
-    time_usec = s[_S["time_usec"]]
-    if time_usec != q[_Q["time_usec"]]:
+    s: _SensorWire = cast(_SensorWire, HIL_SENSOR.values(sensor.payload))
+    q: _StateWire = cast(_StateWire, HIL_STATE.values(state.payload))
+    time_usec, ax, ay, az, gx, gy, gz, mx, my, mz, pressure, _, pressure_alt, temperature, _, _ = s
+    t, qw, qx, qy, qz, roll, pitch, yaw, lat, lon, alt, vx, vy, vz, _, _, xacc, yacc, zacc = q
+    if time_usec != t:
         return None
-    acc, gyro, mag = _S["xacc"], _S["xgyro"], _S["xmag"]
-    imu = ImuSample(s[acc:acc + 3], s[gyro:gyro + 3], s[mag:mag + 3], s[_S["abs_pressure"]], s[_S["pressure_alt"]],
-                    s[_S["temperature"]])
-    at, rates, vel, accel = _Q["attitude_quaternion"], _Q["rollspeed"], _Q["vx"], _Q["xacc"]
-    truth = TruthState(
-        q[at:at + 4], q[rates:rates + 3], q[_Q["lat"]] * 1e-7, q[_Q["lon"]] * 1e-7, q[_Q["alt"]] * 1e-3,
-        (q[vel] * 0.01, q[vel + 1] * 0.01, q[vel + 2] * 0.01),
-        (q[accel] * G_EARTH / 1000, q[accel + 1] * G_EARTH / 1000, q[accel + 2] * G_EARTH / 1000),
-    )
+    imu = ImuSample((ax, ay, az), (gx, gy, gz), (mx, my, mz), pressure, pressure_alt, temperature)
+    truth = TruthState((qw, qx, qy, qz), (roll, pitch, yaw), lat * 1e-7, lon * 1e-7, alt * 1e-3,
+                       (vx * 0.01, vy * 0.01, vz * 0.01), (xacc * _MG, yacc * _MG, zacc * _MG))
     fix = None
     if gps is not None:
-        g = HIL_GPS.values(gps.payload)
-        if g[_G["fix_type"]] >= 3:
-            fix = NavFix(g[_G["lat"]] * 1e-7, g[_G["lon"]] * 1e-7, g[_G["alt"]] * 1e-3,
-                         (g[_G["vn"]] * 0.01, g[_G["ve"]] * 0.01, g[_G["vd"]] * 0.01), g[_G["eph"]] * 0.01, g[_G["epv"]] * 0.01)
+        g: _GpsWire = cast(_GpsWire, HIL_GPS.values(gps.payload))
+        _, glat, glon, galt, eph, epv, _, vn, ve, vd, _, fix_type, _, _, _ = g
+        if fix_type >= 3:
+            fix = NavFix(glat * 1e-7, glon * 1e-7, galt * 1e-3, (vn * 0.01, ve * 0.01, vd * 0.01), eph * 0.01, epv * 0.01)
     battery = None
     if bat is not None:
         b = BATTERY.values(bat.payload)
-        battery = BatteryReading(b[_B["voltages"]] * 1e-3, b[_B["current_battery"]] * 0.01, b[_B["temperature"]] * 0.01)
+        battery = BatteryReading(b[_BATTERY_VOLTAGE] * 1e-3, b[_BATTERY_CURRENT] * 0.01, b[_BATTERY_TEMPERATURE] * 0.01)
     return SensorStep(time_usec, imu, truth, fix, battery)
 
 
@@ -210,18 +231,16 @@ def actuator_answers(data: bytes) -> tuple[list[tuple[int, int, list[float], boo
     dropped += at < len(data)
     answers = []
     for frame in frames:
-        if frame.msg_id != HIL_ACTUATORS.id:
+        if frame.msg_id != _ACTUATORS_ID:
             continue
-        a = HIL_ACTUATORS.values(frame.payload)
-        controls = _A["controls"]
-        answers.append((frame.system, a[_A["time_usec"]], list(a[controls:controls + NUM_CONTROLS]),
-                        bool(a[_A["mode"]] & mav.MAV_MODE_FLAG_SAFETY_ARMED)))
+        a = HIL_ACTUATORS.values(frame.payload)  # time_usec, flags, 16 controls, mode
+        answers.append((frame.system, a[0], list(a[2:2 + NUM_CONTROLS]), bool(a[2 + NUM_CONTROLS] & _ARMED)))
     return answers, dropped
 
 
 def _clamp_i16(v: float) -> int:
-    return max(-32768, min(32767, int(round(v))))
+    return max(-32768, min(32767, round(v)))
 
 
 def _clamp_u16(v: float) -> int:
-    return max(0, min(65534, int(round(v))))
+    return max(0, min(65534, round(v)))

@@ -3,17 +3,19 @@ discharge that integrates the power actually drawn."""
 
 from __future__ import annotations
 
-import bisect
 import math
+from typing import Final
 
 # Open-circuit voltage of one Li-ion cell against state of charge (typical NMC 18650 curve).
-_SOC = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
-_OCV = (3.00, 3.30, 3.45, 3.55, 3.62, 3.68, 3.74, 3.80, 3.87, 3.95, 4.05, 4.18)
+_SOC: Final[tuple[float, ...]] = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+_OCV: Final[tuple[float, ...]] = (3.00, 3.30, 3.45, 3.55, 3.62, 3.68, 3.74, 3.80, 3.87, 3.95, 4.05, 4.18)
 
 
 def cell_ocv(soc: float) -> float:
     s = min(max(soc, 0.0), 1.0)
-    i = min(bisect.bisect_right(_SOC, s), len(_SOC) - 1)
+    i = 1
+    while i < len(_SOC) - 1 and _SOC[i] <= s:
+        i += 1
     s0, s1 = _SOC[i - 1], _SOC[i]
     v0, v1 = _OCV[i - 1], _OCV[i]
     return v0 + (v1 - v0) * (s - s0) / (s1 - s0)

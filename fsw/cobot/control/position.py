@@ -58,16 +58,20 @@ class PositionController:
         """An axis with NaN position and NaN velocity is acceleration-controlled by `acc_ff`
         (PX4's ALTCTL horizontal axes); elsewhere `acc_ff` adds to the velocity PID's output."""
         g = self.g
+        # lists of the tuples the loops index by axis: compiled, a tuple indexed by a variable is
+        # boxed into a new Python tuple at every access
+        pos_l, vel_l, pos_sp_l, vel_ff_l, acc_ff_l = list(pos), list(vel), list(pos_sp), list(vel_ff), list(acc_ff)
+        pos_p, vel_p, vel_i, vel_d = list(g.pos_p), list(g.vel_p), list(g.vel_i), list(g.vel_d)
         vel_sp = [0.0, 0.0, 0.0]
-        acc_only = [math.isnan(pos_sp[k]) and math.isnan(vel_ff[k]) and not math.isnan(acc_ff[k]) for k in range(3)]
+        acc_only = [math.isnan(pos_sp_l[k]) and math.isnan(vel_ff_l[k]) and not math.isnan(acc_ff_l[k]) for k in range(3)]
         for k in range(3):
-            ff = vel_ff[k] if not math.isnan(vel_ff[k]) else 0.0
+            ff = vel_ff_l[k] if not math.isnan(vel_ff_l[k]) else 0.0
             if acc_only[k]:
-                vel_sp[k] = vel[k]  # no velocity error: the acceleration setpoint rules this axis
-            elif math.isnan(pos_sp[k]):
+                vel_sp[k] = vel_l[k]  # no velocity error: the acceleration setpoint rules this axis
+            elif math.isnan(pos_sp_l[k]):
                 vel_sp[k] = ff
             else:
-                vel_sp[k] = ff + g.pos_p[k] * (pos_sp[k] - pos[k])
+                vel_sp[k] = ff + pos_p[k] * (pos_sp_l[k] - pos_l[k])
         # limits: horizontal norm, vertical asymmetric (NED: negative is up)
         hor = math.hypot(vel_sp[0], vel_sp[1])
         if hor > g.vel_max_xy:
@@ -75,20 +79,20 @@ class PositionController:
             vel_sp[1] *= g.vel_max_xy / hor
         vel_sp[2] = min(max(vel_sp[2], -g.vel_max_up), g.vel_max_down)
 
-        prev = self._prev_vel if self._prev_vel is not None else vel
+        prev_l = list(self._prev_vel) if self._prev_vel is not None else vel_l
         alpha = min(dt / 0.05, 1.0)  # 20 Hz low-pass on the velocity derivative
         for k in range(3):
-            self._vel_dot[k] += alpha * ((vel[k] - prev[k]) / dt - self._vel_dot[k])
+            self._vel_dot[k] += alpha * ((vel_l[k] - prev_l[k]) / dt - self._vel_dot[k])
         self._prev_vel = vel
 
         acc = [0.0, 0.0, 0.0]
         for k in range(3):
-            ff = 0.0 if math.isnan(acc_ff[k]) else acc_ff[k]
+            ff = 0.0 if math.isnan(acc_ff_l[k]) else acc_ff_l[k]
             if acc_only[k]:
                 acc[k] = ff
                 continue
-            e = vel_sp[k] - vel[k]
-            acc[k] = g.vel_p[k] * e + self.vel_int[k] - g.vel_d[k] * self._vel_dot[k] + ff
+            e = vel_sp[k] - vel_l[k]
+            acc[k] = vel_p[k] * e + self.vel_int[k] - vel_d[k] * self._vel_dot[k] + ff
 
         body_z, thrust = self._thrust_from_acc(acc)
         # integrate with anti-windup: stop the vertical integrator while the thrust saturates
@@ -97,10 +101,10 @@ class PositionController:
             if acc_only[k]:
                 self.vel_int[k] = 0.0
                 continue
-            e = vel_sp[k] - vel[k]
+            e = vel_sp[k] - vel_l[k]
             if k == 2 and saturated and (e * self.vel_int[k] > 0 or thrust >= g.thr_max - 1e-9):
                 continue
-            self.vel_int[k] += g.vel_i[k] * e * dt
+            self.vel_int[k] += vel_i[k] * e * dt
             self.vel_int[k] = min(max(self.vel_int[k], -g.gravity), g.gravity)
         q_sp = attitude_from_thrust(body_z, yaw_sp)
         return PositionOutput(q_sp, thrust, (vel_sp[0], vel_sp[1], vel_sp[2]), (acc[0], acc[1], acc[2]))

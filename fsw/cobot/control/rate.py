@@ -38,15 +38,19 @@ class RateController:
         """`saturation` per axis: +1 the last torque was cut short upward, -1 downward, 0 not."""
         g = self.gains
         prev = self._prev if self._prev is not None else rate
-        out = []
-        for k in range(3):
-            e = rate_sp[k] - rate[k]
-            if integrate:
-                ei = min(e, 0.0) if saturation[k] > 0 else max(e, 0.0) if saturation[k] < 0 else e
-                fade = max(0.0, 1.0 - (e / I_FADE_RATE) ** 2)
-                lim = g.int_lim[k]
-                self.integral[k] = min(max(self.integral[k] + fade * g.i[k] * ei * dt, -lim), lim)
-            derivative = (rate[k] - prev[k]) / dt
-            out.append(g.p[k] * e + self.integral[k] - g.d[k] * derivative)
         self._prev = rate
-        return (out[0], out[1], out[2])
+        # one call per axis with constant indices: compiled, a tuple indexed by a variable is
+        # boxed into a new Python tuple at every access
+        p, i, d, lim = g.p, g.i, g.d, g.int_lim
+        return (self._axis(0, rate[0] - prev[0], rate_sp[0] - rate[0], p[0], i[0], d[0], lim[0], dt, integrate, saturation[0]),
+                self._axis(1, rate[1] - prev[1], rate_sp[1] - rate[1], p[1], i[1], d[1], lim[1], dt, integrate, saturation[1]),
+                self._axis(2, rate[2] - prev[2], rate_sp[2] - rate[2], p[2], i[2], d[2], lim[2], dt, integrate, saturation[2]))
+
+    def _axis(self, k: int, change: float, e: float, p: float, i: float, d: float, lim: float, dt: float,
+              integrate: bool, saturation: int) -> float:
+        """Axis k's torque from its rate error `e` and the measurement's `change` since the last step."""
+        if integrate:
+            ei = min(e, 0.0) if saturation > 0 else max(e, 0.0) if saturation < 0 else e
+            fade = max(0.0, 1.0 - (e / I_FADE_RATE) ** 2)
+            self.integral[k] = min(max(self.integral[k] + fade * i * ei * dt, -lim), lim)
+        return p * e + self.integral[k] - d * change / dt
