@@ -23,11 +23,14 @@ from fsw.core.native import MANIFEST, ROOT, compiled_beside, digest, stale
 
 MODULES = [
     "fsw/core/rotation.py",
+    "fsw/core/geo.py",
     "fsw/core/mavlink.py",
     "fsw/core/radio.py",
     "fsw/core/radio_port.py",
     "fsw/core/bus.py",
     "hil/contract.py",
+    "fsw/cobot/topics.py",
+    "fsw/cobot/commander.py",
     "fsw/cobot/estimator.py",
     "fsw/cobot/control/rate.py",
     "fsw/cobot/control/attitude.py",
@@ -43,6 +46,8 @@ MODULES = [
     "sim_bridge/airframe.py",
     "sim_bridge/battery.py",
     "sim_bridge/vehicle.py",
+    "sim_bridge/radio_model.py",
+    "sim_bridge/radio_links.py",
 ]
 GROUP = "fsw.native"  # the shared library of the group: fsw/native__mypyc.*.so
 MYPY_FLAGS = ["--ignore-missing-imports", "--follow-imports=silent"]
