@@ -54,8 +54,10 @@ def _role(pid: int) -> str:
             argv = f.read().decode(errors="replace").split("\0")
     except OSError:
         return str(pid)
-    module = argv[argv.index("-m") + 1] if "-m" in argv else argv[0]
-    return " ".join([module.removeprefix("fsw."), *argv[argv.index("-m") + 2:][:2]]) if "-m" in argv else module
+    if "-m" not in argv:
+        return argv[0]
+    at = argv.index("-m")
+    return " ".join([argv[at + 1].removeprefix("fsw."), *argv[at + 2:at + 4]])
 
 
 def _rss_mb(pids: list[int]) -> float:
@@ -156,12 +158,13 @@ async def measure(cobots: int, window_s: float, join_timeout_s: float, hosting: 
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=30)
     sim_s = (sim1 - sim0) * 1e-6
+    cobot_steps = max(sim_s * 250 * cobots, 1e-9)
     by_process = {roles[pid]: used1[pid] - used0.get(pid, 0.0) for pid in used1}
     cpu = sum(by_process.values())
-    return {"by_process": by_process, "cobots": cobots, "joined": joined, "hovering": hovering, "to_barrier_s": to_barrier, "rss_mb_per_cobot": rss / cobots,
+    return {"us_by_process": {role: s / cobot_steps * 1e6 for role, s in by_process.items()}, "cobots": cobots, "joined": joined, "hovering": hovering, "to_barrier_s": to_barrier, "rss_mb_per_cobot": rss / cobots,
             "rtf": sim_s / (wall1 - wall0),
             "cpu_per_sim_s": cpu / sim_s if sim_s > 0 else float("nan"),
-            "us_per_cobot_step": cpu / max(sim_s * 250 * cobots, 1e-9) * 1e6}
+            "us_per_cobot_step": cpu / cobot_steps * 1e6}
 
 
 def main() -> int:
@@ -186,8 +189,8 @@ def main() -> int:
         print(f"{r['cobots']:>6} {r['joined']:>6} {r['hovering']:>8} {r['to_barrier_s']:>12.1f} {r['rtf']:>6.2f} {r['cpu_per_sim_s']:>14.2f} "
               f"{r['us_per_cobot_step']:>20.0f} {r['rss_mb_per_cobot']:>15.1f}", flush=True)
         if args.by_process:
-            for role, seconds in sorted(r["by_process"].items(), key=lambda item: -item[1]):
-                print(f"{'':>8}{role:<40} {seconds / sum(r['by_process'].values()) * r['us_per_cobot_step']:8.0f} us per Cobot-step")
+            for role, us in sorted(r["us_by_process"].items(), key=lambda item: -item[1]):
+                print(f"{'':>8}{role:<40} {us:8.0f} us per Cobot-step")
     return 0
 
 

@@ -19,7 +19,7 @@ from fsw.core.mavlink import mav
 from fsw.core.tlog import read_tlog
 from fsw.core.keys import HOMEBASE_SYSID
 from tests.integration.conftest import COBOTS
-from tests.integration.ground import Gcs, first, mavsdk_drone, node_status, read_tlog_texts
+from tests.integration.ground import Gcs, first, mavsdk_drone, node_status
 
 pytestmark = pytest.mark.integration
 
@@ -89,18 +89,16 @@ async def test_partition_triggers_the_data_link_loss_failsafe_and_the_link_comes
             await action.arm()
             await action.takeoff()
             await first(telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.HOLD, 90)
+            earlier = len(silences_before_data_link_loss(swarm["run_dir"]))  # the swarm may have lost it before
             fault("partition", rest, NODE)
             # cut off, the Cobot counts COM_DL_LOSS_T of silence, then fails safe (Hold, in its log)
-            texts: list[str] = []
             deadline = time.monotonic() + 120
-            while not any("data link lost" in t for t in texts):
+            while len(silences := silences_before_data_link_loss(swarm["run_dir"])) == earlier:
                 assert time.monotonic() < deadline, "no data-link-loss failsafe"
                 time.sleep(1.0)
-                texts = read_tlog_texts(swarm["run_dir"], SYSID)
             # counted from the last ground-station heartbeat it heard, in simulation time (the log's
             # stamps): MAVSDK beats once a wall second, several simulated seconds at --speed 3
-            silence = silence_before_data_link_loss(swarm["run_dir"])
-            assert loss_t <= silence < loss_t + 1.0
+            assert loss_t <= silences[earlier] < loss_t + 1.0
             fault("clear", "all")
             await first(telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.HOLD, 60)  # the link is back
             await action.land()
@@ -110,18 +108,18 @@ async def test_partition_triggers_the_data_link_loss_failsafe_and_the_link_comes
             await param.set_param_int("NAV_DLL_ACT", 0)
 
 
-def silence_before_data_link_loss(run_dir) -> float:
-    """Simulated seconds between the last ground-station HEARTBEAT the Cobot received and its
-    data-link-loss STATUSTEXT, from its telemetry log."""
-    last_heartbeat = None
+def silences_before_data_link_loss(run_dir) -> list[float]:
+    """For each data-link-loss STATUSTEXT in the Cobot's telemetry log, the simulated seconds
+    since the last ground-station HEARTBEAT it had received."""
+    silences, last_heartbeat = [], None
     for record in read_tlog(run_dir / "logs" / f"cobot-{SYSID}.tlog").records:
         msg = record.msg
         if msg.get_type() == "HEARTBEAT" and msg.type == mav.MAV_TYPE_GCS and msg.get_srcSystem() != SYSID:
             last_heartbeat = record.stamp_usec
         elif msg.get_type() == "STATUSTEXT" and msg.get_srcSystem() == SYSID and "data link lost" in msg.text:
             assert last_heartbeat is not None, "the Cobot never heard the ground station"
-            return (record.stamp_usec - last_heartbeat) / 1e6
-    raise AssertionError("no data-link-loss STATUSTEXT in the log")
+            silences.append((record.stamp_usec - last_heartbeat) / 1e6)
+    return silences
 
 
 async def test_corrupted_frames_are_dropped_by_their_crc_and_counted(swarm):
