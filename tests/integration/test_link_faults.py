@@ -86,10 +86,16 @@ async def test_partition_triggers_the_data_link_loss_failsafe_and_the_link_comes
         loss_t = await param.get_param_float("COM_DL_LOSS_T")
         try:
             await first(telemetry.subscribe_health(), lambda h: h.is_armable, 60)
+            # armed before this MAVSDK's heartbeats reach it, the Cobot would fail safe at once: the
+            # ground station it heard last is an earlier test's, gone for longer than COM_DL_LOSS_T
+            deadline = time.monotonic() + 60
+            while not hears_ground_station(swarm["run_dir"], loss_t / 4):
+                assert time.monotonic() < deadline, "the Cobot never heard this ground station"
+                time.sleep(0.5)
             await action.arm()
             await action.takeoff()
             await first(telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.HOLD, 90)
-            earlier = len(silences_before_data_link_loss(swarm["run_dir"]))  # the swarm may have lost it before
+            earlier = len(silences_before_data_link_loss(swarm["run_dir"]))
             fault("partition", rest, NODE)
             # cut off, the Cobot counts COM_DL_LOSS_T of silence, then fails safe (Hold, in its log)
             deadline = time.monotonic() + 120
@@ -108,13 +114,25 @@ async def test_partition_triggers_the_data_link_loss_failsafe_and_the_link_comes
             await param.set_param_int("NAV_DLL_ACT", 0)
 
 
+def _is_gcs_heartbeat(msg) -> bool:
+    return msg.get_type() == "HEARTBEAT" and msg.type == mav.MAV_TYPE_GCS and msg.get_srcSystem() != SYSID
+
+
+def hears_ground_station(run_dir, within_s: float) -> bool:
+    """Whether the Cobot received a ground-station HEARTBEAT within `within_s` simulated seconds of
+    the newest record of its telemetry log (which it writes out every simulated second)."""
+    records = read_tlog(run_dir / "logs" / f"cobot-{SYSID}.tlog").records
+    beats = [r.stamp_usec for r in records if _is_gcs_heartbeat(r.msg)]
+    return bool(beats) and records[-1].stamp_usec - beats[-1] <= within_s * 1e6
+
+
 def silences_before_data_link_loss(run_dir) -> list[float]:
     """For each data-link-loss STATUSTEXT in the Cobot's telemetry log, the simulated seconds
     since the last ground-station HEARTBEAT it had received."""
     silences, last_heartbeat = [], None
     for record in read_tlog(run_dir / "logs" / f"cobot-{SYSID}.tlog").records:
         msg = record.msg
-        if msg.get_type() == "HEARTBEAT" and msg.type == mav.MAV_TYPE_GCS and msg.get_srcSystem() != SYSID:
+        if _is_gcs_heartbeat(msg):
             last_heartbeat = record.stamp_usec
         elif msg.get_type() == "STATUSTEXT" and msg.get_srcSystem() == SYSID and "data link lost" in msg.text:
             assert last_heartbeat is not None, "the Cobot never heard the ground station"
