@@ -29,8 +29,11 @@ _SENSOR_FIELDS: Final = 0b111 | 0b111000 | 0b111000000 | 0x200 | 0x800 | 0x1000
 ACTUATOR_FLAG_LOCKSTEP: Final[int] = mav.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 NUM_CONTROLS: Final = 16
 _ARMED: Final[int] = mav.MAV_MODE_FLAG_SAFETY_ARMED
+Vec3 = tuple[float, float, float]
 
 
+# The dataclasses built every step spell out their __init__: compiled with mypyc, the one a dataclass
+# generates runs interpreted (0.33 us a call, this 0.04).
 @dataclass(slots=True)
 class ImuSample:
     """One IMU/baro/mag sample. A field is None when that sensor produced no data this step
@@ -42,6 +45,15 @@ class ImuSample:
     pressure_alt: float | None
     temperature_c: float
 
+    def __init__(self, accel: Vec3 | None, gyro: Vec3 | None, mag: Vec3 | None, abs_pressure_hpa: float | None,
+                 pressure_alt: float | None, temperature_c: float) -> None:
+        self.accel = accel
+        self.gyro = gyro
+        self.mag = mag
+        self.abs_pressure_hpa = abs_pressure_hpa
+        self.pressure_alt = pressure_alt
+        self.temperature_c = temperature_c
+
 
 @dataclass(slots=True)
 class NavFix:
@@ -51,6 +63,14 @@ class NavFix:
     vel_ned: tuple[float, float, float]
     eph_m: float
     epv_m: float
+
+    def __init__(self, lat_deg: float, lon_deg: float, alt_m: float, vel_ned: Vec3, eph_m: float, epv_m: float) -> None:
+        self.lat_deg = lat_deg
+        self.lon_deg = lon_deg
+        self.alt_m = alt_m
+        self.vel_ned = vel_ned
+        self.eph_m = eph_m
+        self.epv_m = epv_m
 
 
 @dataclass(slots=True)
@@ -63,12 +83,27 @@ class TruthState:
     vel_ned: tuple[float, float, float]
     accel_ned: tuple[float, float, float]
 
+    def __init__(self, q: tuple[float, float, float, float], rates: Vec3, lat_deg: float, lon_deg: float, alt_m: float,
+                 vel_ned: Vec3, accel_ned: Vec3) -> None:
+        self.q = q
+        self.rates = rates
+        self.lat_deg = lat_deg
+        self.lon_deg = lon_deg
+        self.alt_m = alt_m
+        self.vel_ned = vel_ned
+        self.accel_ned = accel_ned
+
 
 @dataclass(slots=True)
 class BatteryReading:
     voltage_v: float
     current_a: float
     temperature_c: float
+
+    def __init__(self, voltage_v: float, current_a: float, temperature_c: float) -> None:
+        self.voltage_v = voltage_v
+        self.current_a = current_a
+        self.temperature_c = temperature_c
 
 
 @dataclass(slots=True)
@@ -78,6 +113,14 @@ class SensorStep:
     truth: TruthState
     fix: NavFix | None
     battery: BatteryReading | None
+
+    def __init__(self, time_usec: int, imu: ImuSample, truth: TruthState, fix: NavFix | None,
+                 battery: BatteryReading | None) -> None:
+        self.time_usec = time_usec
+        self.imu = imu
+        self.truth = truth
+        self.fix = fix
+        self.battery = battery
 
 
 # The lockstep's messages, read and written straight from and to their wire tuples: a HIL

@@ -12,10 +12,9 @@ failures draw from one seeded generator, so a run is repeatable.
 
 from __future__ import annotations
 
-import copy
 import math
 import random
-from dataclasses import replace
+from dataclasses import is_dataclass, replace
 from typing import cast
 
 from fsw.cobot.commander import Answer
@@ -66,6 +65,12 @@ _VECTOR_FULL_SCALE = {GYRO: math.radians(2000.0), ACCEL: 16 * G_EARTH, MAG: 4.0}
 _GARBAGE_HPA = (0.0, 2000.0)
 _GARBAGE_ALT_M = (-10_000.0, 10_000.0)
 _GARBAGE_VEL_M_S = 50.0
+
+
+def _snapshot(value):
+    """A copy of a sensor's value that later changes to the original cannot reach: tuples are
+    immutable, a reading is rebuilt field by field (the compiled readings have no copy protocol)."""
+    return replace(value) if is_dataclass(value) else value
 
 
 def _name(enum: str, value: int) -> str:
@@ -182,12 +187,12 @@ class FailureInjector:
         if value is None:
             return None
         if kind is None:
-            self._last[key] = copy.copy(value)
+            self._last[key] = _snapshot(value)
             return value
         if kind == OFF:
             return None
         if kind == STUCK:
-            return copy.copy(self._last.setdefault(key, copy.copy(value)))
+            return _snapshot(self._last.setdefault(key, _snapshot(value)))
         if kind == SLOW:
             seen = self._samples.get(key, 0)
             self._samples[key] = seen + 1

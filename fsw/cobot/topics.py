@@ -11,6 +11,8 @@ Vec = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
 
+# The dataclasses built every step spell out their __init__: compiled with mypyc, the one a dataclass
+# generates runs interpreted (0.33 us a call, this 0.04).
 @dataclass(slots=True)
 class VehicleState:
     """The estimator's output: local NED state around the local origin, plus global position."""
@@ -24,6 +26,19 @@ class VehicleState:
     lon: float
     alt: float
     valid: bool
+
+    def __init__(self, time_usec: int, pos: Vec, vel: Vec, q: Quat, rates: Vec, yaw: float, lat: float, lon: float,
+                 alt: float, valid: bool) -> None:
+        self.time_usec = time_usec
+        self.pos = pos
+        self.vel = vel
+        self.q = q
+        self.rates = rates
+        self.yaw = yaw
+        self.lat = lat
+        self.lon = lon
+        self.alt = alt
+        self.valid = valid
 
 
 @dataclass(slots=True)
@@ -42,6 +57,13 @@ class Battery:
     consumed_mah: float
     remaining: float  # 0..1, -1 unknown
     warning: int  # MAV_BATTERY_CHARGE_STATE
+
+    def __init__(self, voltage: float, current: float, consumed_mah: float, remaining: float, warning: int) -> None:
+        self.voltage = voltage
+        self.current = current
+        self.consumed_mah = consumed_mah
+        self.remaining = remaining
+        self.warning = warning
 
 
 class LandedState(IntEnum):
@@ -106,6 +128,13 @@ class PositionSetpoint:
     acc: Vec = NAN3
     yaw_rate: float = float("nan")
 
+    def __init__(self, pos: Vec, vel: Vec, yaw: float, acc: Vec = NAN3, yaw_rate: float = float("nan")) -> None:
+        self.pos = pos
+        self.vel = vel
+        self.yaw = yaw
+        self.acc = acc
+        self.yaw_rate = yaw_rate
+
 
 @dataclass(slots=True)
 class AttitudeSetpoint:
@@ -114,12 +143,21 @@ class AttitudeSetpoint:
     thrust: float
     yaw_rate: float = 0.0  # feed-forward, rad/s
 
+    def __init__(self, q: Quat, thrust: float, yaw_rate: float = 0.0) -> None:
+        self.q = q
+        self.thrust = thrust
+        self.yaw_rate = yaw_rate
+
 
 @dataclass(slots=True)
 class RateSetpoint:
     """Body rates (FRD, rad/s) and normalized collective thrust (ACRO, offboard body rates)."""
     rates: Vec
     thrust: float
+
+    def __init__(self, rates: Vec, thrust: float) -> None:
+        self.rates = rates
+        self.thrust = thrust
 
 
 @dataclass(slots=True)

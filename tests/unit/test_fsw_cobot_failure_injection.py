@@ -1,8 +1,8 @@
 """Failure injection: SYS_FAILURE_EN gating, each unit x type's effect, OK, instances, refusals,
 determinism, and that the input step is never changed."""
 
-import copy
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -32,6 +32,12 @@ READ = {
     fi.GPS: lambda s: s.fix,
     fi.BATTERY: lambda s: s.battery,
 }
+
+
+def snapshot(step: SensorStep) -> SensorStep:
+    """A deep copy of a step (its readings hold only numbers and tuples)."""
+    return replace(step, imu=replace(step.imu), truth=replace(step.truth),
+                   fix=step.fix and replace(step.fix), battery=step.battery and replace(step.battery))
 
 
 @pytest.fixture
@@ -308,6 +314,6 @@ def test_input_step_is_never_mutated(inj):
         inj.command(unit, kind, 0)
         for k in range(1, 12):
             step = make_step(k)
-            before = copy.deepcopy(step)
+            before = snapshot(step)
             out = inj.apply_sensors(step)
             assert step == before and out is not step and out.truth is step.truth

@@ -33,12 +33,20 @@ class PositionGains:
     gravity: float
 
 
+# The dataclasses built every step spell out their __init__: compiled with mypyc, the one a dataclass
+# generates runs interpreted (0.33 us a call, this 0.04).
 @dataclass
 class PositionOutput:
     q_sp: Quat
     thrust: float  # normalized collective thrust
     vel_sp: Vec
     acc_sp: Vec
+
+    def __init__(self, q_sp: Quat, thrust: float, vel_sp: Vec, acc_sp: Vec) -> None:
+        self.q_sp = q_sp
+        self.thrust = thrust
+        self.vel_sp = vel_sp
+        self.acc_sp = acc_sp
 
 
 class PositionController:
