@@ -325,6 +325,8 @@ class RadioTx:
         self._window_usec = window_usec
         self._own = RateWindow(window_usec)  # its own airtime (µs) over the window
         self._heard: dict[int, int] = {}  # transmitter in range -> when last heard
+        self._counted_at = -1  # when the contenders were last counted
+        self._counted = 0
         self.dropped = 0
 
     def enqueue(self, packet: bytes, now: int, control: bool = False) -> bool:
@@ -344,17 +346,27 @@ class RadioTx:
         `now`, kept the air busy. A backlog is pushed back by that much (the air carried one
         transmission at a time), unless this radio is below its fair share; an idle radio waits
         until it ended."""
+        before = self._heard.get(tx)
         self._heard[tx] = now
+        if self._counted_at == now and (before is None or before <= now - self._window_usec):
+            self._counted += 1  # a contender new to the window, after this step's count
         if self.queued and self._below_fair_share(now):
             return
         self._free_at = max(self._free_at, now - airtime_usec) + airtime_usec
 
     def _below_fair_share(self, now: int) -> bool:
-        horizon = now - self._window_usec
-        contenders = sum(1 for t in self._heard.values() if t > horizon)
-        if len(self._heard) > 2 * contenders + 8:  # neighbours long silent, or gone
-            self._heard = {n: t for n, t in self._heard.items() if t > horizon}
-        return self._own.rate(now) / 1e6 < 1.0 / (1 + contenders)
+        return self._own.rate(now) / 1e6 < 1.0 / (1 + self._contenders(now))
+
+    def _contenders(self, now: int) -> int:
+        """Transmitters heard within the window, counted once per simulation time (a step brings
+        the transmissions of every node in range)."""
+        if now != self._counted_at:
+            horizon = now - self._window_usec
+            self._counted_at = now
+            self._counted = sum(1 for t in self._heard.values() if t > horizon)
+            if len(self._heard) > 2 * self._counted + 8:  # neighbours long silent, or gone
+                self._heard = {n: t for n, t in self._heard.items() if t > horizon}
+        return self._counted
 
     def due(self, now: int, rate_bps: float) -> list[bytes]:
         """The packets whose transmission has ended by `now`, in order."""
@@ -502,6 +514,8 @@ class RadioRx:
         self.malformed = 0
         self._pending: list[tuple[float, int, Packet]] = []  # heap by due time, then arrival order
         self._order = itertools.count()
+        self._airtime_key: tuple[int, bool, int] | None = None  # the link table and faults it holds for
+        self._usec_per_byte: dict[int, float] = {}  # transmitter -> airtime of a byte from it here
 
     def receive(self, data: bytes, now: int, links: LinkTable, faults: LinkFaults) -> list[Delivery]:
         """Schedule what this node receives of one transmission (none, one, or a duplicate too)."""
@@ -516,17 +530,29 @@ class RadioRx:
         """How long a transmission kept this receiver's air busy: its length at the rate of the link
         it came over, whether it is received or not (a frame lost to fading, or not addressed to
         this node, occupied the air all the same); 0 from a transmitter out of range or cut off by
-        a partition or blackout (they do not share the air)."""
+        a partition or blackout (they do not share the air). Every node hears every transmission
+        in range, so the time per byte from each transmitter is kept until the link table or the
+        faults change."""
         tx = packet.tx
         if tx == self.node:
             return 0.0
+        key = (links.version, links.fresh(now), faults.version_at(now))
+        if key != self._airtime_key:
+            self._airtime_key = key
+            self._usec_per_byte.clear()
+        per_byte = self._usec_per_byte.get(tx)
+        if per_byte is None:
+            per_byte = self._usec_per_byte[tx] = self._link_usec_per_byte(tx, now, links, faults)
+        return (HEADER.size + len(packet.payload)) * per_byte
+
+    def _link_usec_per_byte(self, tx: int, now: int, links: LinkTable, faults: LinkFaults) -> float:
         link = links.link(tx, self.node, now)
         if link is None:
             return 0.0
         effect = faults.effect(tx, self.node, now)
         if effect.cut:
             return 0.0
-        return (HEADER.size + len(packet.payload)) * 8e6 / min(link.bandwidth, effect.bandwidth)
+        return 8e6 / min(link.bandwidth, effect.bandwidth)
 
     def hear(self, packet: Packet, now: int, links: LinkTable, faults: LinkFaults) -> list[Delivery]:
         """`receive` of a transmission decoded already (once for every receiver of a process)."""
@@ -865,22 +891,22 @@ class MeshNode:
     def on_air(self, data: bytes, now: int) -> list[bytes]:
         """Hear one transmission; the payloads delivered to this node by `now`."""
         try:
-            packet = decode_packet(data)
+            self.hear(decode_packet(data), now)
         except RadioError:
             self.rx.malformed += 1
-            return self.arrivals(now)
-        return self.hear(packet, now)
+        return self.arrivals(now)
 
-    def hear(self, packet: Packet, now: int) -> list[bytes]:
-        """`on_air` of a transmission decoded already: every transmission in range occupies this
-        node's air (it defers its own); a flood, or unicast with this node as next hop, is
+    def hear(self, packet: Packet, now: int) -> None:
+        """`on_air` of a transmission decoded already, without collecting the arrivals (a node
+        hearing a step's transmissions collects them once): every transmission in range occupies
+        this node's air (it defers its own); a flood, or unicast with this node as next hop, is
         received as the channel decides."""
         busy = self.rx.airtime_usec(packet, now, self.links, self.faults)
         if busy:
             self.tx.defer(now, packet.tx, busy)
-        if packet.next_hop == BROADCAST or packet.next_hop == self.node:
+        hop = packet.next_hop
+        if hop == BROADCAST or hop == self.node:
             self.rx.hear(packet, now, self.links, self.faults)
-        return self.arrivals(now)
 
     def arrivals(self, now: int) -> list[bytes]:
         """Payloads for this node whose delivery time has come (latency); relays are queued."""

@@ -178,12 +178,11 @@ class RadioPort:
         if table is not None:
             self._take_links(table)
         self._air.pump()
-        delivered: list[bytes] = []
         if self.heard:
             heard, self.heard = self.heard, []
             for packet in heard:
-                delivered += self.mesh.hear(packet, now)
-        delivered += self.mesh.arrivals(now)
+                self.mesh.hear(packet, now)
+        delivered = self.mesh.arrivals(now)
         for data in self.mesh.tick(now):
             self._air.transmit(self, data)
         self._log_fault_changes(now)

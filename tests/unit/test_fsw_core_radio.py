@@ -12,7 +12,7 @@ from fsw.core.faults import (
 )
 from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.radio import (
-    BEACON, BROADCAST, DATA, Beacon, HEADER, MAGIC, NOMINAL_BANDWIDTH, LinkFaults, LinkStateDb, LinkTable, MeshNode,
+    BEACON, BROADCAST, CONTENTION_WINDOW_US, DATA, LINK_TIMEOUT_US, Beacon, HEADER, MAGIC, NOMINAL_BANDWIDTH, LinkFaults, LinkStateDb, LinkTable, MeshNode,
     NeighbourTable, Packet, RadioError, RadioRx, RadioTx, Router, SeenSet, channel_rate, decode_beacon, decode_packet,
     decode_packets, encode_beacon, encode_link_stats, encode_packet, flip_bits, next_hop_of, select_relays,
 )
@@ -867,3 +867,35 @@ def test_a_radio_defers_to_what_it_hears_unless_below_its_fair_share():
     for k in range(20):  # 7 takes the air for 200 ms; this radio has sent nothing yet
         busy.defer(10_000 * k, 7, 10_000)
     assert len(busy.due(20_000, SLOW)) == 1  # below half: it takes its turn
+
+
+def test_airtime_follows_the_link_table_and_the_faults():
+    rx = RadioRx(2, seed=1)
+    packet = decode_packet(data(tx=1, dst=3))  # not for this node: it only occupies its air
+    links = link_table(entry(1, 2, bandwidth=1_000_000))
+    faults = LinkFaults()
+    bits = (HEADER.size + len(packet.payload)) * 8
+    assert rx.airtime_usec(packet, 0, links, faults) == pytest.approx(bits)  # 1 us a bit at 1 Mbit/s
+    links.update([entry(1, 2, bandwidth=500_000)], 0)
+    assert rx.airtime_usec(packet, 0, links, faults) == pytest.approx(2 * bits)
+    capped = FaultTable()
+    capped.add(Fault(BANDWIDTH, 1, 2, value1=100_000.0, until_usec=1_000_000))
+    faults.update(capped)
+    assert rx.airtime_usec(packet, 0, links, faults) == pytest.approx(10 * bits)
+    assert rx.airtime_usec(packet, 1_000_000, links, faults) == pytest.approx(2 * bits)  # the cap ended
+    cut = FaultTable()
+    cut.add(Fault(BLACKOUT, 2))
+    faults.update(cut)
+    assert rx.airtime_usec(packet, 1_000_000, links, faults) == 0.0  # cut off: not on its air
+    assert rx.airtime_usec(packet, 1_000_000 + LINK_TIMEOUT_US + 1, links, LinkFaults()) == 0.0  # stale table
+
+
+def test_a_transmitter_new_to_the_window_counts_as_a_contender_in_the_same_step():
+    tx = RadioTx(10_000)
+    tx.enqueue(bytes(250), 0)
+    tx.defer(10_000, 7, 1_000)
+    assert tx._contenders(10_000) == 1
+    tx.defer(10_000, 8, 1_000)  # heard in the same step, after the count
+    tx.defer(10_000, 7, 1_000)  # heard again: still one contender
+    assert tx._contenders(10_000) == 2
+    assert tx._contenders(10_000 + CONTENTION_WINDOW_US) == 0  # both silent for a window
