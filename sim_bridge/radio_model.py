@@ -20,13 +20,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from itertools import combinations
-from typing import Iterable, Mapping
+from typing import Final, Iterable, Mapping
 
-from fsw.core.mavlink import Codec, mav
+from fsw.core.mavlink import Codec, WireFormat, mav
 
 
 Vec = tuple[float, float, float]
 Pair = tuple[int, int]
+_RADIO_LINK: Final = WireFormat(mav.MAVLink_ss_radio_link_message).require_order(
+    "time_usec", "distance", "range", "loss", "bandwidth", "node_a", "node_b", "los", "environment")
 
 
 @dataclass(frozen=True)
@@ -41,6 +43,19 @@ class Link:
     range: float
     loss: float
     bandwidth: int
+
+    def __init__(self, a: int, b: int, los: bool, environment: int, distance: float, range: float, loss: float,
+                 bandwidth: int) -> None:
+        # spelt out: compiled with mypyc, the __init__ a dataclass generates runs interpreted, and
+        # a table is every pair of nodes (1176 links at 48 Cobots)
+        object.__setattr__(self, "a", a)
+        object.__setattr__(self, "b", b)
+        object.__setattr__(self, "los", los)
+        object.__setattr__(self, "environment", environment)
+        object.__setattr__(self, "distance", distance)
+        object.__setattr__(self, "range", range)
+        object.__setattr__(self, "loss", loss)
+        object.__setattr__(self, "bandwidth", bandwidth)
 
 
 def pairs(nodes: Iterable[int]) -> list[Pair]:
@@ -93,10 +108,12 @@ class RadioModel:
 
 
 def encode_link_frames(codec: Codec, time_usec: int, links: Iterable[Link]) -> list[tuple[Link, bytes]]:
-    """Each link with its SS_RADIO_LINK frame at `time_usec`, encoded once for every datagram it is in."""
-    return [(link, codec.encode(codec.mav.ss_radio_link_encode(
-        time_usec, link.a, link.b, int(link.los), link.environment, link.distance, link.range, link.loss,
-        link.bandwidth))) for link in links]
+    """Each link with its SS_RADIO_LINK frame at `time_usec`, encoded once for every datagram it is
+    in, packed straight from the wire order (the dialect's message objects cost 6.5 us a frame)."""
+    pack = _RADIO_LINK.struct.pack
+    return [(link, codec.wire_frame(_RADIO_LINK, pack(time_usec, link.distance, link.range, link.loss, link.bandwidth,
+                                                       link.a, link.b, int(link.los), link.environment)))
+            for link in links]
 
 
 def encode_links(codec: Codec, time_usec: int, links: Iterable[Link]) -> bytes:

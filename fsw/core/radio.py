@@ -27,12 +27,12 @@ import random
 import struct
 from collections import OrderedDict, deque
 from dataclasses import dataclass
-from typing import Iterable, NamedTuple
+from typing import Final, Iterable, NamedTuple
 
 from fsw.core.faults import (
     BANDWIDTH, BLACKOUT, CORRUPTION, DUPLICATION, LATENCY, LOSS, PARTITION, Fault, FaultTable, describe,
 )
-from fsw.core.mavlink import Codec
+from fsw.core.mavlink import Codec, WireFormat, mav
 
 # --- the mesh header -------------------------------------------------------------------------------
 
@@ -468,12 +468,18 @@ class LinkStatsBook:
                 for peer, s in sorted(self._peers.items())]
 
 
+_LINK_STATS: Final = WireFormat(mav.MAVLink_ss_link_stats_message).require_order(
+    "time_usec", "sent", "delivered", "lost", "queue_dropped", "tx_rate", "rx_rate", "queued", "node", "peer")
+
+
 def encode_link_stats(codec: Codec, now: int, rows: Iterable[LinkStats]) -> bytes:
-    """SS_LINK_STATS frames of the node `codec.sysid`, one per peer."""
-    return codec.encode_all(
-        codec.mav.ss_link_stats_encode(now, codec.sysid, r.peer, r.sent, r.delivered, r.lost, min(r.queued, 0xFFFF),
-                                       r.queue_dropped, r.tx_rate, r.rx_rate)
-        for r in rows)
+    """SS_LINK_STATS frames of the node `codec.sysid`, one per peer, packed straight from the wire
+    order: a node has a row for every peer it hears, every second (the dialect's message objects
+    cost 6.5 us a frame)."""
+    pack, sysid = _LINK_STATS.struct.pack, codec.sysid
+    return b"".join(codec.wire_frame(_LINK_STATS, pack(now, r.sent, r.delivered, r.lost, r.queue_dropped, r.tx_rate,
+                                                       r.rx_rate, min(r.queued, 0xFFFF), sysid, r.peer))
+                    for r in rows)
 
 
 # --- receiving -------------------------------------------------------------------------------------

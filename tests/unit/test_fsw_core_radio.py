@@ -12,7 +12,7 @@ from fsw.core.faults import (
 )
 from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.radio import (
-    BEACON, BROADCAST, CONTENTION_WINDOW_US, DATA, LINK_TIMEOUT_US, Beacon, HEADER, MAGIC, NOMINAL_BANDWIDTH, LinkFaults, LinkStateDb, LinkTable, MeshNode,
+    BEACON, BROADCAST, CONTENTION_WINDOW_US, DATA, LINK_TIMEOUT_US, Beacon, HEADER, LinkStats, MAGIC, NOMINAL_BANDWIDTH, LinkFaults, LinkStateDb, LinkTable, MeshNode,
     NeighbourTable, Packet, RadioError, RadioRx, RadioTx, Router, SeenSet, channel_rate, decode_beacon, decode_packet,
     decode_packets, encode_beacon, encode_link_stats, encode_packet, flip_bits, next_hop_of, select_relays,
 )
@@ -418,6 +418,15 @@ def test_receive_rate_and_ss_link_stats():
     assert (msg.node, msg.peer, msg.delivered, msg.lost, msg.queued) == (2, 1, 10, 0, 0xFFFF)
     assert msg.rx_rate == pytest.approx(3000)
 
+
+
+def test_ss_link_stats_frames_are_the_bytes_the_dialect_writes():
+    rows = [LinkStats(1, 7, 5, 2, 3, 0, 1234.5, 987.25), LinkStats(200, 2**32 - 1, 0, 0, 70_000, 9, 0.0, 0.5)]
+    fast, reference = Codec(2, 1), Codec(2, 1)
+    fast.mav.seq = reference.mav.seq = 255
+    assert encode_link_stats(fast, 950_000, rows) == reference.encode_all(
+        reference.mav.ss_link_stats_encode(950_000, 2, r.peer, r.sent, r.delivered, r.lost, min(r.queued, 0xFFFF),
+                                           r.queue_dropped, r.tx_rate, r.rx_rate) for r in rows)
 
 # --- mesh: duplicate suppression, hop limit, neighbours ---------------------------------------------
 

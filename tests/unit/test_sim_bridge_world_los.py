@@ -128,6 +128,16 @@ def test_table_round_trip_through_datagram_parser(links, scene):
     assert encode_links(codec, 0, []) == b""
 
 
+
+def test_link_frames_are_the_bytes_the_dialect_writes(links, scene):
+    table = links.table(chain_bodies(scene.cave))
+    fast, reference = Codec(251, 0), Codec(251, 0)
+    fast.mav.seq = reference.mav.seq = 250  # and the sequence wraps alike
+    for link, frame in encode_link_frames(fast, 1_250_000, table):
+        assert frame == reference.encode(reference.mav.ss_radio_link_encode(
+            1_250_000, link.a, link.b, int(link.los), link.environment, link.distance, link.range, link.loss,
+            link.bandwidth))
+
 def test_each_node_gets_the_frames_that_name_it(links, scene):
     table = links.table(chain_bodies(scene.cave))
     frames = encode_link_frames(Codec(251, 0), 0, table)
