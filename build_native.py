@@ -48,6 +48,9 @@ MODULES = [
     "sim_bridge/vehicle.py",
     "sim_bridge/radio_model.py",
     "sim_bridge/radio_links.py",
+    "fsw/cobot/failure_injection.py",
+    "fsw/cobot/mission_runner.py",
+    "fsw/core/params.py",
 ]
 GROUP = "fsw.native"  # the shared library of the group: fsw/native__mypyc.*.so
 MYPY_FLAGS = ["--ignore-missing-imports", "--follow-imports=silent"]

@@ -96,13 +96,13 @@ class FailureInjector:
         self._healthy: SensorStep | None = None  # the last step seen while nothing had failed
 
     # --- command ---------------------------------------------------------------------------
-    def command(self, unit: float, type: float, instance: float) -> Answer:
+    def command(self, raw_unit: float, raw_type: float, raw_instance: float) -> Answer:
         """Answer MAV_CMD_INJECT_FAILURE (param1 unit, param2 type, param3 instance)."""
         if not self.p["SYS_FAILURE_EN"]:
             return Answer(RESULT_DENIED, "Failure injection disabled")
-        if not all(math.isfinite(v) for v in (unit, type, instance)):
+        if not all(math.isfinite(v) for v in (raw_unit, raw_type, raw_instance)):
             return Answer(RESULT_DENIED, "Failure injection: unit, type and instance must be finite")
-        unit, kind, instance = round(unit), round(type), round(instance)
+        unit, kind, instance = round(raw_unit), round(raw_type), round(raw_instance)
         unit_name, type_name = _name("FAILURE_UNIT", unit), _name("FAILURE_TYPE", kind)
         if unit not in SUPPORTED:
             return Answer(RESULT_UNSUPPORTED, f"Failure injection: no {unit_name} to fail")

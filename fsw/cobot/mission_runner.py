@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Iterable
 
 from fsw.core.geo import GeoOrigin
 from fsw.core.mavlink import mav
+from fsw.cobot.mission import MissionItem
 from fsw.cobot.topics import Home
 
 NAN = float("nan")
@@ -87,7 +89,7 @@ class MissionRunner:
         self.reached: list[int] = []  # seqs completed since the last drain
         self._jumps: dict[int, int] = {}
 
-    def load(self, items: list, current: int = 0) -> None:
+    def load(self, items: Iterable[MissionItem], current: int = 0) -> None:
         self.items = list(items)
         self.speed = None
         self._jumps = {}

@@ -25,7 +25,7 @@ MAX_NAME_LEN = 16  # MAVLink param_id is 16 bytes
 class ParamSpec:
     name: str
     type: str
-    default: float
+    default: float | int  # an int for an INT parameter (compiled, a float field would make it a float)
     min: float
     max: float
     unit: str
@@ -99,15 +99,16 @@ class ParamStore:
             raise ParamError(f"unknown parameter {name}")
         if isinstance(value, float) and not math.isfinite(value):
             raise ParamError(f"{name}: {value} is not a finite value")
+        stored: float | int
         if spec.type == INT:
             if float(value) != int(value):
                 raise ParamError(f"{name} is an integer parameter, got {value}")
-            value = int(value)
+            stored = int(value)
         else:
-            value = float(value)
-        if not spec.min <= value <= spec.max:
-            raise ParamError(f"{name}: {value:g} outside [{spec.min:g}, {spec.max:g}] {spec.unit}".rstrip())
-        return value
+            stored = float(value)
+        if not spec.min <= stored <= spec.max:
+            raise ParamError(f"{name}: {stored:g} outside [{spec.min:g}, {spec.max:g}] {spec.unit}".rstrip())
+        return stored
 
     def set(self, name: str, value: float) -> float | int:
         stored = self.validate(name, value)
