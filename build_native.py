@@ -51,6 +51,7 @@ MODULES = [
     "fsw/cobot/failure_injection.py",
     "fsw/cobot/mission_runner.py",
     "fsw/core/params.py",
+    "fsw/core/log_context.py",
 ]
 GROUP = "fsw.native"  # the shared library of the group: fsw/native__mypyc.*.so
 MYPY_FLAGS = ["--ignore-missing-imports", "--follow-imports=silent"]

@@ -21,7 +21,7 @@ from typing import Callable
 from fsw.core.keys import Keys, cobot_node, host_name
 from fsw.core.params import ParamStore
 from fsw.core.radio_port import Air
-from fsw.core.runtime import logging_as
+from fsw.core.log_context import logging_as
 from fsw.core.transport import Transport
 from fsw.cobot.node import CobotNode
 from fsw.cobot.params import ALL

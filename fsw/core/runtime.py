@@ -4,14 +4,14 @@
 arrives, and closes the transport on every path (a session left open hangs the interpreter at
 exit). The exit status is the node's return value.
 
-A process that runs several nodes (a Cobot host) says whose code runs with `logging_as(node)`:
-every record carries that node's name, and each node also gets a log file of its own.
+A process that runs several nodes (a Cobot host) says whose code runs with
+`fsw.core.log_context.logging_as(node)`: every record carries that node's name, and each node
+also gets a log file of its own.
 """
 
 from __future__ import annotations
 
 import asyncio
-import contextvars
 import logging
 import signal
 import sys
@@ -19,29 +19,10 @@ import threading
 from pathlib import Path
 from typing import Awaitable, Callable
 
+from fsw.core.log_context import running_node
 from fsw.core.transport import Transport, TransportError
 
 NodeMain = Callable[[Transport, asyncio.Event], Awaitable[int]]
-
-
-_running_node = contextvars.ContextVar("running_node", default="")
-
-
-class logging_as:
-    """Records logged inside the block are `node`'s (and go to its own log file too). A host enters
-    one per Cobot twice a step: a plain class, cheaper than a generator-based context manager."""
-
-    __slots__ = ("node", "_token")
-
-    def __init__(self, node: str):
-        self.node = node
-        self._token = None
-
-    def __enter__(self) -> None:
-        self._token = _running_node.set(self.node)
-
-    def __exit__(self, *exc) -> None:
-        _running_node.reset(self._token)
 
 
 class _NodeFilter(logging.Filter):
@@ -52,7 +33,7 @@ class _NodeFilter(logging.Filter):
         self.only = only
 
     def filter(self, record: logging.LogRecord) -> bool:
-        record.node = _running_node.get() or "-"
+        record.node = running_node.get() or "-"
         return self.only is None or record.node == self.only
 
 

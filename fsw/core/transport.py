@@ -120,10 +120,11 @@ class Latest:
             self._wake.set()
 
     def take(self) -> bytes | None:
-        try:
-            return self._slot.popleft()
-        except IndexError:
-            return None
+        """The newest payload not taken yet, None when there is none (most calls: every radio node
+        looks once per step; an empty slot is checked, not caught as an IndexError, which costs a
+        microsecond). Only this reader removes, so a payload seen here is still there to pop."""
+        slot = self._slot
+        return slot.popleft() if slot else None
 
 
 class Transport:
