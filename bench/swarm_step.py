@@ -20,6 +20,7 @@ from fsw.core.geo import GeoOrigin
 from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID
 from fsw.core.mavlink import Codec
 from fsw.core.params import ParamStore
+from fsw.core.runtime import settle_heap
 from fsw.core.radio_port import RadioPort
 from fsw.cobot.host import CobotHost
 from hil.contract import actuator_answers, encode_batch, encode_step
@@ -104,6 +105,7 @@ def main() -> int:
     while swarm.time_usec < args.warmup * 1e6:
         swarm.step()
     swarm.cpu = dict.fromkeys(swarm.cpu, 0.0)
+    settle_heap()  # as the simulator and the hosts do before their loops
     steps = int(args.seconds * 1e6 / swarm.dt_usec)
     profiler = cProfile.Profile() if args.profile else None
     wall = time.monotonic()

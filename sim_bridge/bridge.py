@@ -23,6 +23,7 @@ from fsw.core.keys import HOMEBASE_SYSID, SIM_NODE, SIM_SYSID, Keys, radio_node_
 from fsw.core.mavlink import Codec, mav
 from fsw.core.node_status import encode_status
 from fsw.core.params import ParamStore
+from fsw.core.runtime import settle_heap
 from fsw.core.transport import Inbox, Publisher, Transport
 from hil.barrier import LockstepBarrier
 from hil.contract import actuator_answers, encode_batch, encode_step
@@ -144,6 +145,7 @@ class SimBridge:
         pace_wall, pace_sim = time.monotonic(), 0.0
         next_status = 0.0
         step = 0
+        settle_heap()
         try:
             while not stop.is_set():
                 sim_t = self.time_usec * 1e-6

@@ -22,6 +22,7 @@ from fsw.core.keys import Keys, cobot_node, host_name
 from fsw.core.params import ParamStore
 from fsw.core.radio_port import Air
 from fsw.core.log_context import logging_as
+from fsw.core.runtime import settle_heap
 from fsw.core.transport import Transport
 from fsw.cobot.node import CobotNode
 from fsw.cobot.params import ALL
@@ -136,6 +137,7 @@ def run_host(host: CobotHost, transport: Transport, keys: Keys, stop: threading.
     wake = threading.Event()
     sensors = t.latest(keys.hil_sensor(host.name), wake)
     log.info("%s up with %s, waiting for the simulator", host.name, ", ".join(c.node for c in host.cobots.values()))
+    settle_heap()
     try:
         while not stop.is_set() and host.cobots:
             if not wake.wait(STOP_POLL_S):

@@ -12,6 +12,7 @@ also gets a log file of its own.
 from __future__ import annotations
 
 import asyncio
+import gc
 import logging
 import signal
 import sys
@@ -23,6 +24,11 @@ from fsw.core.log_context import running_node
 from fsw.core.transport import Transport, TransportError
 
 NodeMain = Callable[[Transport, asyncio.Event], Awaitable[int]]
+
+# A young-generation collection every this many net new container objects (CPython's default is
+# 700). A swarm's step keeps hundreds for a while (radio statistics windows, queues, heaps): at
+# 700 one ran every step and, with the older generations, took 6.5 % of a 100-Cobot step.
+GC_YOUNG_THRESHOLD = 20_000
 
 
 class _NodeFilter(logging.Filter):
@@ -72,6 +78,16 @@ async def _serve(main: NodeMain, endpoint: str, router: bool) -> int:
         return await main(transport, stop)
     finally:
         transport.close()
+
+
+def settle_heap() -> None:
+    """Called by a stepping node before its loop: what it has built by then (modules, the world,
+    its Cobots) lives as long as the process, so it leaves the collector's generations for good
+    (`gc.freeze`) instead of being traversed by every full collection, and young collections come
+    every GC_YOUNG_THRESHOLD net allocations. Garbage in reference cycles is still collected."""
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(GC_YOUNG_THRESHOLD, 10, 10)
 
 
 def run_stepping_node(main: Callable[[Transport, threading.Event], int], endpoint: str) -> int:
