@@ -754,8 +754,8 @@ def select_relays(node: int, heard: dict[int, float], reported) -> frozenset[int
         back = reported(n).get(node, 0.0)
         if not back or _poor(min(ratio, back)):
             targets.add(n)
-    for ratios in candidates.values():
-        targets.update(t for t in ratios if t != node and t not in heard)
+    # two-hop neighbours, by set operations on the reported keys (where all hear all, N^2 of them)
+    targets.update(set().union(*candidates.values()).difference(heard, (node,)))
     reach = {c: {t for t in targets if t != c and t in ratios and (t not in heard or not _poor(ratios[t]))}
              for c, ratios in candidates.items()}
     missed = set().union(*reach.values()) if reach else set()
