@@ -20,8 +20,8 @@ from fsw.core.geo import GeoOrigin
 from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID
 from fsw.core.mavlink import Codec
 from fsw.core.params import ParamStore
-from fsw.core.runtime import settle_heap
 from fsw.core.radio_port import RadioPort
+from fsw.core.runtime import settle_heap
 from fsw.cobot.host import CobotHost
 from hil.contract import actuator_answers, encode_batch, encode_step
 from sim_bridge.airframe import Airframe

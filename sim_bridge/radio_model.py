@@ -20,20 +20,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from itertools import combinations
-from typing import Final, Iterable, Mapping
+from typing import Iterable, Mapping
 
-from fsw.core.mavlink import Codec, WireFormat, mav
+from fsw.core.mavlink import Codec, mav
+from fsw.core.radio import RADIO_LINK
 
 
 Vec = tuple[float, float, float]
 Pair = tuple[int, int]
-_RADIO_LINK: Final = WireFormat(mav.MAVLink_ss_radio_link_message).require_order(
-    "time_usec", "distance", "range", "loss", "bandwidth", "node_a", "node_b", "los", "environment")
 
 
 @dataclass(frozen=True)
 class Link:
-    """What the physics allows between radio nodes a < b (one SS_RADIO_LINK frame)."""
+    """What the physics allows between radio nodes a < b (one SSRADIO_LINK frame)."""
 
     a: int
     b: int
@@ -108,16 +107,16 @@ class RadioModel:
 
 
 def encode_link_frames(codec: Codec, time_usec: int, links: Iterable[Link]) -> list[tuple[Link, bytes]]:
-    """Each link with its SS_RADIO_LINK frame at `time_usec`, encoded once for every datagram it is
+    """Each link with its SSRADIO_LINK frame at `time_usec`, encoded once for every datagram it is
     in, packed straight from the wire order (the dialect's message objects cost 6.5 us a frame)."""
-    pack = _RADIO_LINK.struct.pack
-    return [(link, codec.wire_frame(_RADIO_LINK, pack(time_usec, link.distance, link.range, link.loss, link.bandwidth,
+    pack = RADIO_LINK.struct.pack
+    return [(link, codec.wire_frame(RADIO_LINK, pack(time_usec, link.distance, link.range, link.loss, link.bandwidth,
                                                        link.a, link.b, int(link.los), link.environment)))
             for link in links]
 
 
 def encode_links(codec: Codec, time_usec: int, links: Iterable[Link]) -> bytes:
-    """One datagram of SS_RADIO_LINK frames: the table of sim/links at `time_usec`."""
+    """One datagram of SSRADIO_LINK frames: the table of sim/links at `time_usec`."""
     return b"".join(frame for _, frame in encode_link_frames(codec, time_usec, links))
 
 

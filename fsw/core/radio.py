@@ -157,6 +157,12 @@ class Link(NamedTuple):
     environment: int
 
 
+# SS_RADIO_LINK in its wire order: the simulator packs the propagation table from it, every node
+# reads its share with it.
+RADIO_LINK: Final = WireFormat(mav.MAVLink_ss_radio_link_message).require_order(
+    "time_usec", "distance", "range", "loss", "bandwidth", "node_a", "node_b", "los", "environment")
+
+
 def _pair(a: int, b: int) -> tuple[int, int]:
     return (a, b) if a < b else (b, a)
 
@@ -294,6 +300,12 @@ class LinkFaults:
 
 
 # --- sending ---------------------------------------------------------------------------------------
+
+def link_state(links: LinkTable, faults: LinkFaults, now: int) -> tuple[int, bool, int]:
+    """What changes whenever a link's rate or the faults on it may have: results worked out from
+    the table and the faults hold while this stays the same."""
+    return links.version, links.fresh(now), faults.version_at(now)
+
 
 def channel_rate(node: int, links: LinkTable, faults: LinkFaults, now: int) -> float:
     """Bit/s the node's channel carries: the slowest link to a node in range (a broadcast must reach
@@ -542,7 +554,7 @@ class RadioRx:
         tx = packet.tx
         if tx == self.node:
             return 0.0
-        key = (links.version, links.fresh(now), faults.version_at(now))
+        key = link_state(links, faults, now)
         if key != self._airtime_key:
             self._airtime_key = key
             self._usec_per_byte.clear()
@@ -946,7 +958,7 @@ class MeshNode:
 
     def _channel_rate(self, now: int) -> float:
         """`channel_rate`, worked out again only when the link table or the faults changed."""
-        key = (self.links.version, self.links.fresh(now), self.faults.version_at(now))
+        key = link_state(self.links, self.faults, now)
         if key != self._rate_key:
             self._rate_key, self._rate = key, channel_rate(self.node, self.links, self.faults, now)
         return self._rate

@@ -20,16 +20,15 @@ from typing import Any
 
 from fsw.core.faults import FaultError, FaultTable, decode_table
 from fsw.core.keys import Keys
-from fsw.core.mavlink import Codec, DatagramParser, WireFormat, mav, split_frames
+from fsw.core.mavlink import Codec, DatagramParser, mav, split_frames
 from fsw.core.radio import (
-    BROADCAST, Link, LinkFaults, LinkStats, LinkTable, MeshNode, Packet, decode_packet, decode_packets, encode_link_stats,
+    BROADCAST, RADIO_LINK, Link, LinkFaults, LinkStats, LinkTable, MeshNode, Packet, decode_packet, decode_packets, encode_link_stats,
 )
 from fsw.core.transport import Inbox, Latest, Publisher, Transport
 
 log = logging.getLogger("radio")
 
-_LINK = WireFormat(mav.MAVLink_ss_radio_link_message)
-_LINK_ORDER = tuple(_LINK.at[name] for name in Link._fields)  # wire tuple -> radio.Link
+_LINK_ORDER = tuple(RADIO_LINK.at[name] for name in Link._fields)  # wire tuple -> radio.Link
 
 
 class Air:
@@ -153,14 +152,14 @@ class RadioPort:
         of frames, for every node), through the dialect's parser only when something in it is
         not a clean SS_RADIO_LINK frame, so that it is counted."""
         frames, bad, end = split_frames(payload)
-        if bad or end != len(payload) or any(f.msg_id != _LINK.id for f in frames):
+        if bad or end != len(payload) or any(f.msg_id != RADIO_LINK.id for f in frames):
             msgs: list[Any] = [m for m in self._links_parser.parse(payload)
                                if m.get_msgId() == mav.MAVLINK_MSG_ID_SS_RADIO_LINK]
             self.links.update(msgs, msgs[0].time_usec if msgs else self._now)
             return
-        entries = [_LINK.values(f.payload) for f in frames]
+        entries = [RADIO_LINK.values(f.payload) for f in frames]
         self.links.update([tuple(v[i] for i in _LINK_ORDER) for v in entries],
-                          entries[0][_LINK.at["time_usec"]] if entries else self._now)
+                          entries[0][RADIO_LINK.at["time_usec"]] if entries else self._now)
 
     def set_faults(self, table: FaultTable) -> None:
         self.fault_table = table

@@ -5,6 +5,7 @@ back; corrupted frames are dropped by their CRC and counted."""
 
 from __future__ import annotations
 
+import asyncio
 import subprocess
 import sys
 import time
@@ -91,7 +92,7 @@ async def test_partition_triggers_the_data_link_loss_failsafe_and_the_link_comes
             deadline = time.monotonic() + 60
             while not hears_ground_station(swarm["run_dir"], loss_t / 4):
                 assert time.monotonic() < deadline, "the Cobot never heard this ground station"
-                time.sleep(0.5)
+                await asyncio.sleep(0.5)  # polls the log, whose stamps are simulation time
             await action.arm()
             await action.takeoff()
             await first(telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.HOLD, 90)
@@ -101,7 +102,7 @@ async def test_partition_triggers_the_data_link_loss_failsafe_and_the_link_comes
             deadline = time.monotonic() + 120
             while len(silences := silences_before_data_link_loss(swarm["run_dir"])) == earlier:
                 assert time.monotonic() < deadline, "no data-link-loss failsafe"
-                time.sleep(1.0)
+                await asyncio.sleep(1.0)
             # counted from the last ground-station heartbeat it heard, in simulation time (the log's
             # stamps): MAVSDK beats once a wall second, several simulated seconds at --speed 3
             assert loss_t <= silences[earlier] < loss_t + 1.0
