@@ -7,7 +7,7 @@ import sys
 
 from fsw.core.cli_args import add_common, keys_from, sysid_list
 from fsw.core.keys import cobot_node, host_name
-from fsw.core.runtime import run_stepping_node, setup_logging
+from fsw.core.runtime import run_stepping_node, setup_logging, yield_to_simulator
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -19,6 +19,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     keys = keys_from(parser, args)
     setup_logging(host_name(args.sysid), args.run_dir, nodes=[cobot_node(k) for k in args.sysid])
+    yield_to_simulator()
     from fsw.cobot.host import CobotHost, run_host
 
     return run_stepping_node(lambda transport, stop: run_host(CobotHost(args.sysid, args.run_dir), transport, keys, stop),

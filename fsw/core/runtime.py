@@ -14,6 +14,7 @@ from __future__ import annotations
 import asyncio
 import gc
 import logging
+import os
 import signal
 import sys
 import threading
@@ -29,6 +30,12 @@ NodeMain = Callable[[Transport, asyncio.Event], Awaitable[int]]
 # 700). A swarm's step keeps hundreds for a while (radio statistics windows, queues, heaps): at
 # 700 one ran every step and, with the older generations, took 6.5 % of a 100-Cobot step.
 GC_YOUNG_THRESHOLD = 20_000
+# How much lower than the simulator the Cobot hosts and the homebase run (a nice value; 0..19).
+# The simulator's sensing and pybullet are the serial part of every step; a host's work off that
+# path (radio, telemetry, logs after it answered) overlaps it. At the same priority, on two cores,
+# two hosts' after-step work took the simulator's core often enough to stretch a 48-Cobot step by
+# 1-2 ms of 6.5 (its puts returned late, its wake-ups waited for a core).
+YIELD_TO_SIM_NICE = 10
 
 
 class _NodeFilter(logging.Filter):
@@ -88,6 +95,15 @@ def settle_heap() -> None:
     gc.collect()
     gc.freeze()
     gc.set_threshold(GC_YOUNG_THRESHOLD, 10, 10)
+
+
+def yield_to_simulator() -> None:
+    """Run this process YIELD_TO_SIM_NICE below the simulator's priority. Call it before any
+    thread starts: Linux keeps a nice value per thread, and new threads take their creator's."""
+    try:
+        os.nice(YIELD_TO_SIM_NICE)
+    except OSError as exc:  # a platform without nice values: the swarm runs, only slower
+        logging.getLogger("runtime").warning("cannot lower this process's priority: %s", exc)
 
 
 def run_stepping_node(main: Callable[[Transport, threading.Event], int], endpoint: str) -> int:

@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from fsw.core.cli_args import add_common, keys_from
-from fsw.core.runtime import run_node, setup_logging
+from fsw.core.runtime import run_node, setup_logging, yield_to_simulator
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -21,6 +21,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--port-offset must be within 0..10000")
     keys = keys_from(parser, args)
     setup_logging("homebase", args.run_dir)
+    yield_to_simulator()
     from fsw.homebase.node import HomebaseNode
 
     async def node(transport, stop):

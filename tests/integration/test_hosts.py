@@ -12,6 +12,7 @@ import time
 
 import pytest
 
+from fsw.core.runtime import YIELD_TO_SIM_NICE
 from tests.integration.ground import Gcs, node_status, pid_of_cobot, wait_text
 
 pytestmark = pytest.mark.integration
@@ -23,6 +24,27 @@ def _wait_members(members: int, timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while asyncio.run(node_status("sim")).members != members:
         assert time.monotonic() < deadline, f"the barrier never held {members} cobots"
+
+
+def _nice(pid: int) -> int:
+    with open(f"/proc/{pid}/stat") as f:
+        return int(f.read().rsplit(")", 1)[1].split()[16])
+
+
+def _cmdline(pid: int) -> str:
+    with open(f"/proc/{pid}/cmdline", "rb") as f:
+        return f.read().replace(b"\0", b" ").decode()
+
+
+def test_hosts_and_homebase_run_below_the_simulators_priority(swarm):
+    by_role = {}
+    for pid in swarm["children"]:
+        for role in ("sim_bridge", "fsw.homebase", "fsw.cobot"):
+            if f"-m {role} " in _cmdline(pid):
+                by_role.setdefault(role, []).append(_nice(pid))
+    assert by_role["fsw.cobot"] and len(by_role["sim_bridge"]) == 1, by_role
+    sim = by_role["sim_bridge"][0]
+    assert set(by_role["fsw.cobot"]) == set(by_role["fsw.homebase"]) == {min(19, sim + YIELD_TO_SIM_NICE)}
 
 
 def test_killing_a_host_reports_each_of_its_cobots_and_the_others_fly_on(swarm):
