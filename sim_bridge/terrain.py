@@ -47,6 +47,15 @@ class Terrain:
             h *= _smoothstep((distance(x, y) - resolution_m) / FLAT_BLEND_M)
         self.heights = h
 
+    def flat_half_side(self) -> float:
+        """Half the side of the largest square around the origin, on grid lines, where every height
+        is exactly ground level (the pad; all of it when the terrain has no hills), 0 if none."""
+        c = (self.n - 1) // 2  # the origin's grid index
+        k = 0
+        while k < c and not self.heights[c - k - 1:c + k + 2, c - k - 1:c + k + 2].any():
+            k += 1
+        return k * self.resolution
+
     def height_at(self, x: float, y: float) -> float:
         """Bilinear height at world (east, north); outside the map the edge height continues."""
         fx = (min(max(x, -self.half), self.half) + self.half) / self.resolution

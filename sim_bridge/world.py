@@ -20,6 +20,7 @@ GROUND_FRICTION = 1.0
 # Bullet's StaticFilter: the collision group pybullet gives every body of mass 0 (terrain, cave).
 # Rays that only test this group pass through every vehicle, the two ends included.
 STATIC_GROUP = 2
+FLAT_BOX_DEPTH_M = 2.0  # the pad's box reaches this far below ground level
 RAY_BATCH = pybullet.MAX_RAY_INTERSECTION_BATCH_SIZE - 1  # a full batch silently loses its last ray
 
 
@@ -30,22 +31,42 @@ class World:
         pybullet.setGravity(0, 0, -gravity, physicsClientId=self._client)
         pybullet.setPhysicsEngineParameter(fixedTimeStep=dt, numSubSteps=1, physicsClientId=self._client)
         self.terrain = terrain
-        self.ground = self._add_terrain(terrain)
+        self.ground = self._add_terrain(terrain)  # its static bodies
 
-    def _add_terrain(self, terrain: Terrain) -> int:
-        p = self._p
-        heights = terrain.heights
+    def _add_terrain(self, terrain: Terrain) -> list[int]:
+        """The terrain as static bodies: its flat square around the origin (the pad) as a box whose
+        top is ground level, the rest as heightfield tiles around it. Same surface, cheaper
+        contacts: the contact of a body resting on a heightfield cost pybullet 12-21 us a step
+        (convex against each triangle under it), on the box 6-7."""
+        s, half = terrain.flat_half_side(), terrain.half
+        bodies = []
+        if s > 0:
+            bodies.append(self._as_ground(self._box(0.0, (2 * s, 2 * s, FLAT_BOX_DEPTH_M), (0.0, 0.0, -FLAT_BOX_DEPTH_M / 2))))
+        tiles = [(-half, half, -half, half)] if s == 0 else [
+            (-half, half, -half, -s), (-half, half, s, half), (-half, -s, -s, s), (s, half, -s, s)]  # S, N, W, E
+        for x0, x1, y0, y1 in tiles:
+            if x1 > x0 and y1 > y0:
+                bodies.append(self._heightfield(terrain, x0, x1, y0, y1))
+        return bodies
+
+    def _heightfield(self, terrain: Terrain, x0: float, x1: float, y0: float, y1: float) -> int:
+        """A heightfield body of the terrain's grid over [x0, x1] x [y0, y1] (on grid lines)."""
+        p, r = self._p, terrain.resolution
+        i0, i1 = (round((x + terrain.half) / r) for x in (x0, x1))
+        j0, j1 = (round((y + terrain.half) / r) for y in (y0, y1))
+        heights = terrain.heights[j0:j1 + 1, i0:i1 + 1]  # heights[row=y][col=x]
         shape = p.createCollisionShape(
             p.GEOM_HEIGHTFIELD,
-            meshScale=[terrain.resolution, terrain.resolution, 1.0],
-            heightfieldData=heights.flatten().tolist(),
-            numHeightfieldRows=terrain.n,
-            numHeightfieldColumns=terrain.n,
+            meshScale=[r, r, 1.0],
+            heightfieldData=heights.flatten().tolist(),  # x fastest: pybullet's rows run along x
+            numHeightfieldRows=i1 - i0 + 1,
+            numHeightfieldColumns=j1 - j0 + 1,
             physicsClientId=self._client,
         )
-        # pybullet centres a heightfield on the middle of its height range.
+        # pybullet centres a heightfield on the middle of its extent and of its height range.
         mid = float(heights.max() + heights.min()) / 2
-        return self._as_ground(p.createMultiBody(0, shape, -1, [0, 0, mid], [0, 0, 0, 1], physicsClientId=self._client))
+        centre = [(x0 + x1) / 2, (y0 + y1) / 2, mid]
+        return self._as_ground(p.createMultiBody(0, shape, -1, centre, [0, 0, 0, 1], physicsClientId=self._client))
 
     def _as_ground(self, body: int) -> int:
         self._p.changeDynamics(body, -1, lateralFriction=GROUND_FRICTION, restitution=0.0, physicsClientId=self._client)

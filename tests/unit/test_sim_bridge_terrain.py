@@ -66,3 +66,12 @@ def test_parameters():
     assert np.all(t.heights == 0.0)
     t = Terrain(size_m=200.0, pad_radius_m=80.0)
     assert t.height_at(60.0, 50.0) == 0.0  # r = 78 < 80
+
+
+def test_flat_half_side_is_the_largest_level_square_around_the_origin(terrain):
+    s = terrain.flat_half_side()
+    c, k = terrain.n // 2, int(s / terrain.resolution)
+    assert s == 21.0  # the largest grid square inside the 30 m pad's level disc
+    assert not terrain.heights[c - k:c + k + 1, c - k:c + k + 1].any()
+    assert terrain.heights[c - k - 1:c + k + 2, c - k - 1:c + k + 2].any()
+    assert Terrain(amplitude_m=0.0).flat_half_side() == 128.0
