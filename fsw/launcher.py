@@ -142,7 +142,8 @@ class Launcher:
         common = ["--swarm", keys.swarm, "--router", router, "--run-dir", str(run_dir)]
         py = [sys.executable, "-m"]
         if not join:
-            sim_args = py + ["sim_bridge", "--speed", repr(speed)] + common
+            # simulation time starts once the Cobots launched here are up (not those joining later)
+            sim_args = py + ["sim_bridge", "--speed", repr(speed), "--await-cobots", str(cobots)] + common
             for b in batteries:
                 sim_args += ["--battery", b]
             self._add(SIM_NODE, sim_args)
@@ -191,7 +192,8 @@ class Launcher:
             view.vanished_at = None if alive else time.monotonic()
 
     def _on_tick(self, usec: int) -> None:
-        if self.duration is not None and usec >= self.duration * 1e6 and not self._stop.is_set():
+        assert self.duration is not None, "the clock is followed only for a duration"
+        if usec >= self.duration * 1e6 and not self._stop.is_set():
             log.info("simulation time %.1f s reached the duration", usec * 1e-6)
             self._stop.set()
 
@@ -214,7 +216,8 @@ class Launcher:
             return 1
         try:
             transport.subscribe(self.keys.status("*"), self._on_status)
-            SimClock(transport, self.keys, self._on_tick)
+            if self.duration is not None:  # sim/clock comes hundreds of times a wall second
+                SimClock(transport, self.keys, self._on_tick)
             transport.subscribe(self.keys.ctl_faults, self._on_faults)
             transport.watch_presence(self.keys.alive("*"), self._on_presence)
             verb = "joined at" if self.join else "router"

@@ -17,9 +17,13 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, Param
     parser.add_argument("--speed", type=non_negative_float, default=1.0, help="simulation speed: 1 real time, 0 as fast as possible")
     parser.add_argument("--duration", type=non_negative_float, default=None, help="stop after this many simulation seconds")
     parser.add_argument("--param", type=name_value, action="append", default=[], metavar="NAME=VALUE", help="override a SIM_* parameter")
+    parser.add_argument("--await-cobots", type=int, default=0, metavar="N",
+                        help="hold simulation time at 0 until N Cobots are present, a wall minute at most (default 0: start at once)")
     parser.add_argument("--battery", type=name_value, action="append", default=[], metavar="SYSID=FRACTION", help="initial state of charge of a Cobot (0..1)")
     args = parser.parse_args(argv)
     keys_from(parser, args)
+    if not 0 <= args.await_cobots <= 199:
+        parser.error("--await-cobots must be within 0..199")
     params = ParamStore(ALL)
     for name, value in args.param:
         try:
@@ -45,7 +49,8 @@ def main(argv: list[str] | None = None) -> int:
     from sim_bridge.bridge import SimBridge  # pybullet loads only once the arguments are good
 
     def node(transport, stop):
-        return SimBridge(params, transport, keys, speed=args.speed, duration=args.duration, initial_soc=soc).run(stop)
+        return SimBridge(params, transport, keys, speed=args.speed, duration=args.duration, initial_soc=soc,
+                         await_cobots=args.await_cobots).run(stop)
 
     return run_stepping_node(node, args.router)
 

@@ -9,7 +9,11 @@ dropping the silent ones with their motors cut); advance pybullet by dt. The sim
 that needs no answer is done while it would otherwise wait: the step's critical path is the
 sensing, the hosts' step, the last answers and pybullet. `speed` paces simulation time against
 wall time (0 = as fast as possible). Presence tokens `hosted/<host>/cobot-<sysid>` spawn vehicles
-and say which host steps them.
+and say which host steps them; a Cobot that appears is waited for at its next step (as PX4's
+simulators wait for its first actuator message), so no step passes before it can answer.
+Simulation time holds at 0 until the `await_cobots` that the launcher started are present (or
+START_TIMEOUT_S of wall time has passed): at --speed 0 a simulator stepping alone would otherwise
+run seconds of simulated time before its Cobots' hosts are up.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ CLOCK_DIVIDER = 5  # sim/clock at SIM_RATE / 5
 SPAWN_SPACING_M = 2.0
 SPAWN_COLUMNS = 8
 SPAWN_NORTH_M = 5.0
+START_TIMEOUT_S = 60.0  # wall seconds to wait for the awaited Cobots (`--await-cobots`) before starting without them
 
 
 def spawn_point(sysid: int) -> tuple[float, float]:
@@ -50,13 +55,14 @@ def spawn_point(sysid: int) -> tuple[float, float]:
 
 class SimBridge:
     def __init__(self, params: ParamStore, transport: Transport, keys: Keys, *, speed: float,
-                 duration: float | None, initial_soc: dict[int, float]):
+                 duration: float | None, initial_soc: dict[int, float], await_cobots: int = 0):
         self.p = params
         self.transport = transport
         self.keys = keys
         self.speed = speed
         self.duration = duration
         self.initial_soc = initial_soc
+        self.await_cobots = await_cobots
         self.rate = params["SIM_RATE"]
         self.dt = 1.0 / self.rate
         self.dt_usec = int(round(1e6 / self.rate))
@@ -99,6 +105,7 @@ class SimBridge:
                 self.sensor_pubs[host] = self.transport.publisher(self.keys.hil_sensor(host), express=True)
             if sysid not in self.vehicles:
                 self._spawn(sysid)
+            self.barrier.expect(sysid)
             log.info("cobot %d present on %s", sysid, host)
         elif self.host_of.get(sysid) == host:  # not a Cobot that has moved to another host since
             del self.host_of[sysid]
@@ -142,11 +149,12 @@ class SimBridge:
         clock = t.publisher(self.keys.clock)
         links = t.publisher(self.keys.sim_links)
         status = t.publisher(self.keys.status(SIM_NODE))
-        pace_wall, pace_sim = time.monotonic(), 0.0
         next_status = 0.0
         step = 0
-        settle_heap()
         try:
+            self._await_start(stop, status)
+            settle_heap()
+            pace_wall, pace_sim = time.monotonic(), 0.0
             while not stop.is_set():
                 sim_t = self.time_usec * 1e-6
                 if self.duration is not None and sim_t >= self.duration:
@@ -175,6 +183,22 @@ class SimBridge:
             self.world.close()
         return 0
 
+    def _await_start(self, stop: threading.Event, status: Publisher) -> None:
+        """Hold simulation time at 0 until `await_cobots` Cobots are present (START_TIMEOUT_S at most)."""
+        if self.await_cobots:
+            log.info("waiting for %d cobots before the first step", self.await_cobots)
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while not stop.is_set() and len(self.host_of) < self.await_cobots:
+            now = time.monotonic()
+            if now >= deadline:
+                log.warning("%d of %d cobots present after %.0f s: starting without the others",
+                            len(self.host_of), self.await_cobots, START_TIMEOUT_S)
+                return
+            status.put(self._status_frame())
+            self._wake.wait(min(1.0, deadline - now))
+            self._wake.clear()
+            self._drain()
+
     def _lockstep(self, links: Publisher) -> None:
         """Publish step k to each host as soon as its Cobots are sensed, publish the propagation
         table when due, then wait until every member answered or the deadline."""
@@ -194,7 +218,7 @@ class SimBridge:
             self._publish_links(links)
         barrier = self.barrier
         barrier.begin_step(self.time_usec, time.monotonic())
-        while barrier.members and not barrier.complete:
+        while not barrier.complete:
             remaining = barrier.deadline - time.monotonic()
             if remaining <= 0:
                 break

@@ -22,6 +22,7 @@ from pymavlink import mavutil  # noqa: E402
 from fsw.core.clock import SimClock  # noqa: E402
 from fsw.core.keys import Keys  # noqa: E402
 from fsw.core.mavlink import Codec, DatagramParser, mav, px4_custom_mode  # noqa: E402
+from fsw.core.tlog import read_tlog  # noqa: E402
 from fsw.core.transport import Transport  # noqa: E402
 
 UDP_PORTS = (14580, 14581, 14582, 18570)
@@ -125,9 +126,37 @@ class SwarmClock(SimClock):
 
 def read_tlog_texts(run_dir: Path, sysid: int) -> list[str]:
     """The STATUSTEXTs Cobot `sysid` has sent so far, from its telemetry log."""
-    from fsw.core.tlog import read_tlog
     log = read_tlog(run_dir / "logs" / f"cobot-{sysid}.tlog")
     return [r.msg.text for r in log.records if r.msg.get_type() == "STATUSTEXT" and r.msg.get_srcSystem() == sysid]
+
+
+def _is_gcs_heartbeat(msg, sysid: int) -> bool:
+    return msg.get_type() == "HEARTBEAT" and msg.type == mav.MAV_TYPE_GCS and msg.get_srcSystem() != sysid
+
+
+def hears_ground_station(run_dir: Path, sysid: int, within_s: float) -> bool:
+    """Whether Cobot `sysid` received a ground-station HEARTBEAT within `within_s` simulated
+    seconds of the newest record of its telemetry log (which it writes out every simulated
+    second). Armed before this test's ground station reaches it, a Cobot counts the data link's
+    silence from an earlier test's, and fails safe at once."""
+    records = read_tlog(run_dir / "logs" / f"cobot-{sysid}.tlog").records
+    beats = [r.stamp_usec for r in records if _is_gcs_heartbeat(r.msg, sysid)]
+    return bool(beats) and records[-1].stamp_usec - beats[-1] <= within_s * 1e6
+
+
+def silences_before_data_link_loss(run_dir: Path, sysid: int) -> list[float]:
+    """For each data-link-loss STATUSTEXT in Cobot `sysid`'s telemetry log, the simulated seconds
+    since the last ground-station HEARTBEAT it had received (where the Cobot counts the delay:
+    a ground station beats once a wall second, several simulated seconds at --speed 3)."""
+    silences, last_heartbeat = [], None
+    for record in read_tlog(run_dir / "logs" / f"cobot-{sysid}.tlog").records:
+        msg = record.msg
+        if _is_gcs_heartbeat(msg, sysid):
+            last_heartbeat = record.stamp_usec
+        elif msg.get_type() == "STATUSTEXT" and msg.get_srcSystem() == sysid and "data link lost" in msg.text:
+            assert last_heartbeat is not None, "the Cobot never heard the ground station"
+            silences.append((record.stamp_usec - last_heartbeat) / 1e6)
+    return silences
 
 
 def int_wire(value: int) -> float:

@@ -28,6 +28,8 @@ CASES = [
     (["-m", "fsw.cobot", "--sysid", "1-x"], "not an integer"),
     (["-m", "sim_bridge", "--param", "SIM_RHO=-1"], "SIM_RHO"),
     (["-m", "sim_bridge", "--param", "NOPE=1"], "unknown parameter"),
+    (["-m", "sim_bridge", "--await-cobots", "-1"], "--await-cobots"),
+    (["-m", "sim_bridge", "--await-cobots", "many"], "--await-cobots"),
     (["-m", "fsw.homebase", "--cobots", "500"], "--cobots"),
 ]
 

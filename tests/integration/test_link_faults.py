@@ -17,10 +17,9 @@ from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
 
 from fsw.core.mavlink import mav
-from fsw.core.tlog import read_tlog
 from fsw.core.keys import HOMEBASE_SYSID
 from tests.integration.conftest import COBOTS
-from tests.integration.ground import Gcs, first, mavsdk_drone, node_status
+from tests.integration.ground import Gcs, first, hears_ground_station, mavsdk_drone, node_status, silences_before_data_link_loss
 
 pytestmark = pytest.mark.integration
 
@@ -90,17 +89,17 @@ async def test_partition_triggers_the_data_link_loss_failsafe_and_the_link_comes
             # armed before this MAVSDK's heartbeats reach it, the Cobot would fail safe at once: the
             # ground station it heard last is an earlier test's, gone for longer than COM_DL_LOSS_T
             deadline = time.monotonic() + 60
-            while not hears_ground_station(swarm["run_dir"], loss_t / 4):
+            while not hears_ground_station(swarm["run_dir"], SYSID, loss_t / 4):
                 assert time.monotonic() < deadline, "the Cobot never heard this ground station"
                 await asyncio.sleep(0.5)  # polls the log, whose stamps are simulation time
             await action.arm()
             await action.takeoff()
             await first(telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.HOLD, 90)
-            earlier = len(silences_before_data_link_loss(swarm["run_dir"]))
+            earlier = len(silences_before_data_link_loss(swarm["run_dir"], SYSID))
             fault("partition", rest, NODE)
             # cut off, the Cobot counts COM_DL_LOSS_T of silence, then fails safe (Hold, in its log)
             deadline = time.monotonic() + 120
-            while len(silences := silences_before_data_link_loss(swarm["run_dir"])) == earlier:
+            while len(silences := silences_before_data_link_loss(swarm["run_dir"], SYSID)) == earlier:
                 assert time.monotonic() < deadline, "no data-link-loss failsafe"
                 await asyncio.sleep(1.0)
             # counted from the last ground-station heartbeat it heard, in simulation time (the log's
@@ -113,32 +112,6 @@ async def test_partition_triggers_the_data_link_loss_failsafe_and_the_link_comes
         finally:
             fault("clear", "all")
             await param.set_param_int("NAV_DLL_ACT", 0)
-
-
-def _is_gcs_heartbeat(msg) -> bool:
-    return msg.get_type() == "HEARTBEAT" and msg.type == mav.MAV_TYPE_GCS and msg.get_srcSystem() != SYSID
-
-
-def hears_ground_station(run_dir, within_s: float) -> bool:
-    """Whether the Cobot received a ground-station HEARTBEAT within `within_s` simulated seconds of
-    the newest record of its telemetry log (which it writes out every simulated second)."""
-    records = read_tlog(run_dir / "logs" / f"cobot-{SYSID}.tlog").records
-    beats = [r.stamp_usec for r in records if _is_gcs_heartbeat(r.msg)]
-    return bool(beats) and records[-1].stamp_usec - beats[-1] <= within_s * 1e6
-
-
-def silences_before_data_link_loss(run_dir) -> list[float]:
-    """For each data-link-loss STATUSTEXT in the Cobot's telemetry log, the simulated seconds
-    since the last ground-station HEARTBEAT it had received."""
-    silences, last_heartbeat = [], None
-    for record in read_tlog(run_dir / "logs" / f"cobot-{SYSID}.tlog").records:
-        msg = record.msg
-        if _is_gcs_heartbeat(msg):
-            last_heartbeat = record.stamp_usec
-        elif msg.get_type() == "STATUSTEXT" and msg.get_srcSystem() == SYSID and "data link lost" in msg.text:
-            assert last_heartbeat is not None, "the Cobot never heard the ground station"
-            silences.append((record.stamp_usec - last_heartbeat) / 1e6)
-    return silences
 
 
 async def test_corrupted_frames_are_dropped_by_their_crc_and_counted(swarm):

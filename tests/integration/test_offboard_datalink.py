@@ -19,7 +19,9 @@ from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
 from fsw.core.mavlink import mav
 from fsw.core.tlog import read_tlog
 from fsw.cobot.topics import NavState
-from tests.integration.ground import Gcs, disarmed, first, int_wire, mavsdk_drone, mode_is
+from tests.integration.ground import (
+    Gcs, disarmed, first, hears_ground_station, int_wire, mavsdk_drone, mode_is, silences_before_data_link_loss,
+)
 
 pytestmark = pytest.mark.integration
 
@@ -83,10 +85,6 @@ async def test_offboard_velocity_square_then_offboard_loss(swarm):
     assert any(t.startswith("Failsafe activated: AUTO_LOITER") for t in texts), texts
 
 
-def sim_seconds(gcs: Gcs) -> float:
-    return gcs.wait("ATTITUDE", 5, lambda m: m.get_srcSystem() == SYSID).time_boot_ms / 1000
-
-
 def set_dll_act(gcs: Gcs, action: int) -> None:
     """PARAM_SET NAV_DLL_ACT, resent until its PARAM_VALUE shows the value (the radio may lose either)."""
     gcs.request(lambda m: m.param_set_send(SYSID, 1, b"NAV_DLL_ACT", int_wire(action), mav.MAV_PARAM_TYPE_INT32),
@@ -98,13 +96,20 @@ def test_data_link_loss_lands_after_com_dl_loss_t(swarm):
     try:
         set_dll_act(gcs, 3)
         loss_t = 10.0  # COM_DL_LOSS_T default
+        deadline = time.monotonic() + 60
+        while not hears_ground_station(swarm["run_dir"], SYSID, loss_t / 4):
+            assert time.monotonic() < deadline, "the Cobot never heard this ground station"
+            time.sleep(0.5)  # polls the log, whose stamps are simulation time
         gcs.take_off()
+        earlier = len(silences_before_data_link_loss(swarm["run_dir"], SYSID))
         gcs.stop_heartbeat()
-        stopped = sim_seconds(gcs)
         gcs.wait("HEARTBEAT", 60, mode_is(SYSID, NavState.AUTO_LAND))
-        switched = sim_seconds(gcs)
-        # the last HEARTBEAT went out at most one wall second (a few sim seconds) before the stop
-        assert loss_t - 3.5 <= switched - stopped <= loss_t + 1.5, switched - stopped
+        deadline = time.monotonic() + 30  # the log is written out every simulated second
+        while len(silences := silences_before_data_link_loss(swarm["run_dir"], SYSID)) == earlier:
+            assert time.monotonic() < deadline, "no data-link-loss STATUSTEXT in the log"
+            time.sleep(0.5)
+        # counted from the last ground-station heartbeat the Cobot heard, in simulation time
+        assert loss_t <= silences[earlier] < loss_t + 1.0, silences
         gcs.wait("HEARTBEAT", 120, disarmed(SYSID))
     finally:
         set_dll_act(gcs, 0)

@@ -40,6 +40,8 @@ def test_a_launch_starts_sim_homebase_and_the_hosts():
     assert [c.name for c in lau.children] == ["sim", "homebase", "host-1", "host-4"]
     assert _hosts(lau) == {"host-1": ([1, 2, 3], "1-3"), "host-4": ([4, 5], "4-5")}
     assert list(lau.views) == ["sim", "homebase", "cobot-1", "cobot-2", "cobot-3", "cobot-4", "cobot-5"]
+    sim = lau.children[0].argv
+    assert sim[sim.index("--await-cobots") + 1] == "5"  # simulation time starts once they are up
 
 
 def test_process_per_cobot():

@@ -113,3 +113,39 @@ def test_deadline_moves_with_each_step():
     assert b.deadline == 7.0
     b.begin_step(4000, now=6.0)
     assert b.deadline == 8.0
+
+
+def test_a_vehicle_that_appeared_is_waited_for_at_its_first_step_and_joins_with_its_answer():
+    b = LockstepBarrier(0.5)
+    b.expect(4)
+    b.begin_step(0, now=0.0)
+    assert not b.complete  # no step passes before it can answer
+    assert b.answer(4, 0) is True  # its first answer joins it, and counts for this step
+    assert b.complete and b.members == {4}
+    b.expect(4)  # a member appearing again (its host restarted elsewhere) is a member still
+    b.begin_step(4000, now=0.01)
+    b.answer(4, 4000)
+    assert b.complete
+
+
+def test_a_vehicle_that_appeared_and_stays_silent_is_no_member_to_drop_and_not_waited_for_again():
+    b = LockstepBarrier(0.5)
+    b.answer(1, 0)
+    b.expect(2)
+    b.begin_step(4000, now=10.0)
+    b.answer(1, 4000)
+    assert not b.complete
+    assert b.expire(10.5) == []  # never a member: nothing to cut
+    assert b.members == {1}
+    b.begin_step(8000, now=10.6)
+    b.answer(1, 8000)
+    assert b.complete  # not waited for any more; it joins when it answers
+    assert b.answer(2, 8000) is True and b.members == {1, 2}
+
+
+def test_a_vehicle_that_appeared_and_vanished_is_not_waited_for():
+    b = LockstepBarrier(0.5)
+    b.expect(3)
+    b.remove(3)
+    b.begin_step(0, now=0.0)
+    assert b.complete
