@@ -56,6 +56,15 @@ class Terrain:
             k += 1
         return k * self.resolution
 
+    def level_radius(self) -> float:
+        """Radius of the disc around the origin above which the surface is exactly ground level:
+        every cell it touches has only level corners (inf when there are no hills)."""
+        rows, cols = np.nonzero(self.heights)
+        if not len(rows):
+            return math.inf
+        nearest = float(np.hypot(cols * self.resolution - self.half, rows * self.resolution - self.half).min())
+        return max(0.0, nearest - self.resolution * math.sqrt(2) - 1e-9)
+
     def height_at(self, x: float, y: float) -> float:
         """Bilinear height at world (east, north); outside the map the edge height continues."""
         fx = (min(max(x, -self.half), self.half) + self.half) / self.resolution

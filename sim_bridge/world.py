@@ -32,6 +32,9 @@ class World:
         pybullet.setPhysicsEngineParameter(fixedTimeStep=dt, numSubSteps=1, physicsClientId=self._client)
         self.terrain = terrain
         self.ground = self._add_terrain(terrain)  # its static bodies
+        self._level_radius_sq = terrain.level_radius() ** 2
+        self._tunnel_boxes: list[tuple[Vec, Vec]] = []  # (min, max) corners of the tunnel's bodies
+        self._tunnel_near_disc = False  # whether a tunnel box reaches over the level disc
 
     def _add_terrain(self, terrain: Terrain) -> list[int]:
         """The terrain as static bodies: its flat square around the origin (the pad) as a box whose
@@ -81,7 +84,12 @@ class World:
 
     def add_tunnel(self, cave: Cave) -> list[int]:
         """The cave's floor, walls, roof and far end as static boxes (ground friction)."""
-        return [self._as_ground(self._box(0.0, box.size, box.centre, box.yaw)) for box in cave.boxes()]
+        bodies = [self._as_ground(self._box(0.0, box.size, box.centre, box.yaw)) for box in cave.boxes()]
+        self._tunnel_boxes += [self._p.getAABB(body, physicsClientId=self._client) for body in bodies]
+        r = math.sqrt(self._level_radius_sq)
+        self._tunnel_near_disc = any(lo[0] <= r and hi[0] >= -r and lo[1] <= r and hi[1] >= -r and hi[2] >= 0.0
+                                     for lo, hi in self._tunnel_boxes)
+        return bodies
 
     def add_box(self, mass: float, size: Vec, position: Vec, friction: float) -> int:
         p = self._p
@@ -106,8 +114,21 @@ class World:
     def line_of_sight(self, pairs: Sequence[tuple[Vec, Vec]]) -> list[bool]:
         """Per segment, whether terrain and cave leave it clear; vehicles never block.
 
-        One rayTestBatch for all segments (split only beyond pybullet's batch limit).
-        """
+        A segment between two points above ground over the level disc around the origin, whose
+        box meets none of the tunnel's, is clear without a ray: the disc is convex and the ground
+        under it level, so the segment stays above it (a ray across a heightfield costs pybullet
+        7-14 us). The others go in one rayTestBatch (split only beyond pybullet's batch limit)."""
+        over: dict[Vec, bool] = {}
+        near = self._tunnel_near_disc
+        clear = [self._over_level_disc(a, over) and self._over_level_disc(b, over) and not (near and self._meets_tunnel(a, b))
+                 for a, b in pairs]
+        rays = [i for i, c in enumerate(clear) if not c]
+        for i, hit in zip(rays, self.ray_clear([pairs[i] for i in rays])):
+            clear[i] = hit
+        return clear
+
+    def ray_clear(self, pairs: Sequence[tuple[Vec, Vec]]) -> list[bool]:
+        """Per segment, whether a ray along it meets no static body (terrain, cave)."""
         p = self._p
         clear: list[bool] = []
         for i in range(0, len(pairs), RAY_BATCH):
@@ -116,6 +137,20 @@ class World:
                                   physicsClientId=self._client)
             clear.extend(hit[0] == -1 for hit in hits)
         return clear
+
+    def _over_level_disc(self, point: Vec, memo: dict[Vec, bool]) -> bool:
+        over = memo.get(point)
+        if over is None:
+            x, y, z = point
+            over = memo[point] = z > 0.0 and x * x + y * y < self._level_radius_sq
+        return over
+
+    def _meets_tunnel(self, a: Vec, b: Vec) -> bool:
+        """Whether the segment's box meets a tunnel box's (asked only when one reaches over the disc)."""
+        for lo, hi in self._tunnel_boxes:
+            if all(min(a[k], b[k]) <= hi[k] and max(a[k], b[k]) >= lo[k] for k in range(3)):
+                return True
+        return False
 
     def step(self) -> None:
         self._p.stepSimulation(physicsClientId=self._client)

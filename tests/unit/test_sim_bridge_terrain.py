@@ -75,3 +75,15 @@ def test_flat_half_side_is_the_largest_level_square_around_the_origin(terrain):
     assert not terrain.heights[c - k:c + k + 1, c - k:c + k + 1].any()
     assert terrain.heights[c - k - 1:c + k + 2, c - k - 1:c + k + 2].any()
     assert Terrain(amplitude_m=0.0).flat_half_side() == 128.0
+
+
+def test_level_radius_leaves_only_level_cells_under_its_disc(terrain):
+    r = terrain.level_radius()
+    axis = np.linspace(-terrain.half, terrain.half, terrain.n)
+    x, y = np.meshgrid(axis, axis, indexing="xy")
+    distance = np.hypot(x, y)
+    reach = r + terrain.resolution * math.sqrt(2)  # the farthest corner of a cell the disc touches
+    assert not terrain.heights[distance <= reach].any()
+    assert terrain.heights[distance <= reach + terrain.resolution].any()  # and no more than that
+    assert 25.0 < r < 30.0  # inside the 30 m pad
+    assert Terrain(amplitude_m=0.0).level_radius() == math.inf

@@ -1,6 +1,9 @@
 """Line of sight in the pybullet world (terrain and cave block, vehicles do not), and the
 propagation table built from it, through SS_RADIO_LINK frames and back."""
 
+import math
+import random
+
 import pytest
 
 from fsw.core.keys import HOMEBASE_SYSID
@@ -31,6 +34,40 @@ def scene(defaults):
 def test_clear_across_the_open_pad(scene):
     segments = [(HOMEBASE, (0.0, 5.0, 0.2)), (HOMEBASE, (7.0, 19.0, 0.2)), ((-20.0, 10.0, 0.2), (20.0, 10.0, 0.2))]
     assert scene.world.line_of_sight(segments) == [True, True, True]
+
+
+def _random_segments(rng, n: int, radius: float, z: tuple[float, float]) -> list:
+    def point():
+        return (rng.uniform(-radius, radius), rng.uniform(-radius, radius), rng.uniform(*z))
+    return [(point(), point()) for _ in range(n)]
+
+
+@pytest.mark.parametrize("cave_east,cave_north", [(70.0, -60.0), (0.0, 10.0)], ids=["tube far", "tube over the pad"])
+def test_what_is_clear_without_a_ray_is_what_a_ray_finds_clear(defaults, cave_east, cave_north):
+    """Over the level disc no ray is cast; the answers are those of a ray for every segment:
+    above the pad, over the hills, below ground, across the disc's edge and through the tube."""
+    params = ParamStore(ALL)
+    params.set("SIM_CAVE_E", cave_east)
+    params.set("SIM_CAVE_N", cave_north)
+    scene = build_scene(params, 1.0 / defaults["SIM_RATE"])
+    try:
+        rng = random.Random(3)
+        segments = (_random_segments(rng, 400, 20.0, (0.01, 6.0)) + _random_segments(rng, 400, 40.0, (-0.5, 3.0))
+                    + _random_segments(rng, 200, 120.0, (-1.0, 8.0)))
+        terrain = scene.terrain
+
+        def hugging(x: float, y: float) -> tuple[float, float, float]:  # just above the ground
+            return x, y, terrain.height_at(x, y) + 0.01
+
+        for _ in range(600):  # short segments on the hills' first slopes, beyond the level disc
+            r, a, b = rng.uniform(28.0, 60.0), rng.uniform(0, 2 * math.pi), rng.uniform(0, 2 * math.pi)
+            x, y = r * math.cos(a), r * math.sin(a)
+            segments.append((hugging(x, y), hugging(x + 6 * math.cos(b), y + 6 * math.sin(b))))
+        got, rays = scene.world.line_of_sight(segments), scene.world.ray_clear(segments)
+        assert got == rays
+        assert 0 < sum(got) < len(got)  # both answers occur
+    finally:
+        scene.world.close()
 
 
 def test_cave_blocks_the_homebase_from_inside(scene):
