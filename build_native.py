@@ -52,6 +52,8 @@ MODULES = [
     "fsw/cobot/mission_runner.py",
     "fsw/core/params.py",
     "fsw/core/log_context.py",
+    "fsw/cobot/node.py",
+    "fsw/cobot/host.py",
 ]
 GROUP = "fsw.native"  # the shared library of the group: fsw/native__mypyc.*.so
 MYPY_FLAGS = ["--ignore-missing-imports", "--follow-imports=silent"]

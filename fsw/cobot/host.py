@@ -78,12 +78,7 @@ class CobotHost:
             if cobot is None:
                 self.strays += 1
                 continue
-            with logging_as(cobot.node):
-                try:
-                    frame = cobot.step(datagram)
-                except Exception as exc:
-                    self._fail(cobot, exc)
-                    continue
+            frame = self._step_one(cobot, datagram)
             if frame is not None:
                 answers.append(frame)
                 stepped.append(cobot)
@@ -93,15 +88,26 @@ class CobotHost:
         """The rest of the step for each Cobot that stepped; the (Cobot, status frames) due."""
         statuses = []
         for cobot in self._stepped:
-            with logging_as(cobot.node):
-                try:
-                    status = cobot.after_step()
-                except Exception as exc:
-                    self._fail(cobot, exc)
-                    continue
+            status = self._after_step_one(cobot)
             if status is not None:
                 statuses.append((cobot, status))
         return statuses
+
+    def _step_one(self, cobot: CobotNode, datagram: bytes) -> bytes | None:
+        with logging_as(cobot.node):
+            try:
+                return cobot.step(datagram)
+            except Exception as exc:
+                self._fail(cobot, exc)
+                return None
+
+    def _after_step_one(self, cobot: CobotNode) -> bytes | None:
+        with logging_as(cobot.node):
+            try:
+                return cobot.after_step()
+            except Exception as exc:
+                self._fail(cobot, exc)
+                return None
 
     def _fail(self, cobot: CobotNode, exc: Exception) -> None:
         log.error("%s stopped by an error in its flight software; the host's other Cobots go on",

@@ -16,6 +16,8 @@ import logging
 import time
 from pathlib import Path
 
+from mypy_extensions import mypyc_attr
+
 from fsw.core.keys import HOMEBASE_SYSID, cobot_node
 from fsw.core.mavlink import DatagramParser, mav
 from fsw.core.node_status import encode_status
@@ -46,6 +48,7 @@ def ends_signal_failure(msg) -> bool:
     return c.params[0] == mav.FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL and c.params[1] == mav.FAILURE_TYPE_OK
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)  # tests and the raising host inject faults by subclassing
 class CobotNode:
     def __init__(self, sysid: int, params: ParamStore, air: Air, run_dir: Path | None = None):
         self.sysid = sysid
@@ -97,7 +100,7 @@ class CobotNode:
                 self.radio_queue_full += 1
         self._outbox.clear()
 
-    def _log(self, frame: bytes) -> None:
+    def _log(self, frame: bytes | bytearray) -> None:
         if self.tlog is not None:
             self.tlog.write(self.fsw.now, frame)
 

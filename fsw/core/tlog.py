@@ -42,7 +42,7 @@ class TlogWriter:
     def enabled(self) -> bool:
         return self._file is not None
 
-    def write(self, sim_time_usec: int, frame: bytes) -> None:
+    def write(self, sim_time_usec: int, frame: bytes | bytearray) -> None:
         """Log one raw MAVLink frame sent or received at simulation time `sim_time_usec`."""
         if self._file is None:
             return
