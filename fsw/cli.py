@@ -13,6 +13,7 @@ from fsw.core.cli_args import keys_from, name_value, non_negative_float, positiv
 from fsw.core.keys import DEFAULT_SWARM
 from fsw.core.transport import DEFAULT_ENDPOINT
 from fsw.fault import add_parser as add_fault_parser, run as run_fault
+from fsw.launcher import COBOTS_PER_HOST_MIN
 
 
 def _cobot_count(limit: int):
@@ -56,8 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     hosting = launch.add_mutually_exclusive_group()
     hosting.add_argument("--hosts", type=_cobot_count(199), default=None, metavar="H",
                          help="spread the Cobots over H host processes (default: one per core, here "
-                              f"{os.cpu_count() or 1}, and never more than the Cobots: while the simulator waits at the "
-                              "lockstep barrier every core can step Cobots, and more processes than cores only add wake-ups)")
+                              f"{os.cpu_count() or 1}, while each gets {COBOTS_PER_HOST_MIN} Cobots or more, and at least one: "
+                              "while the simulator waits at the lockstep barrier every core can step Cobots, but each host "
+                              "adds a wake-up and a round trip to every step)")
     hosting.add_argument("--process-per-cobot", action="store_true",
                          help="one host process per Cobot (isolation by the operating system; slower)")
     plot = sub.add_parser("plot", help="plot the telemetry logs (logs/cobot-K.tlog) of a run", description="Write PNG plots of every Cobot's telemetry log in a run folder: trajectory, attitude, battery, modes.")

@@ -39,10 +39,17 @@ MODE_NAMES = {(1, 0): "MANUAL", (2, 0): "ALTCTL", (3, 0): "POSCTL", (4, 1): "REA
               (6, 0): "OFFBOARD", (7, 0): "STAB"}
 
 
+# Below this many Cobots a host of its own costs more than the core it adds: a lockstep step waits
+# for every host's answer, and each adds a wake-up and a Zenoh round trip (6 Cobots: 5.3-5.7x on
+# one host, 4.8-4.9x on two; 16 and 32 even; 48: 0.75-0.89x on one, 0.94-1.00x on two).
+COBOTS_PER_HOST_MIN = 16
+
+
 def default_hosts(cobots: int, cpus: int | None = None) -> int:
-    """One host process per core, never more than Cobots: while the simulator waits at the
-    barrier every core can step Cobots, and more processes than cores only add wake-ups."""
-    return max(1, min(cobots, cpus or os.cpu_count() or 1))
+    """One host process per core while each gets COBOTS_PER_HOST_MIN Cobots or more, at least one:
+    while the simulator waits at the barrier every core can step Cobots, and more processes than
+    cores only add wake-ups."""
+    return max(1, min(cobots // COBOTS_PER_HOST_MIN, cpus or os.cpu_count() or 1))
 
 
 def spread(sysids: list[int], hosts: int) -> list[list[int]]:

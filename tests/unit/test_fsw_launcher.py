@@ -25,10 +25,10 @@ def test_spread_keeps_consecutive_ids_in_groups_that_differ_by_one_at_most():
         spread([1, 2], 3)
 
 
-@pytest.mark.parametrize("cobots,cpus,hosts", [(48, 2, 2), (1, 2, 1), (5, 8, 5), (100, 4, 4), (3, None, None)])
-def test_one_host_per_core_and_never_more_than_cobots(cobots, cpus, hosts):
-    got = default_hosts(cobots, cpus)
-    assert got == hosts if hosts is not None else 1 <= got <= cobots
+@pytest.mark.parametrize("cobots,cpus,hosts", [(48, 2, 2), (1, 2, 1), (6, 2, 1), (16, 2, 1), (31, 2, 1), (32, 2, 2),
+                                               (40, 8, 2), (100, 4, 4), (3, None, 1)])
+def test_one_host_per_core_while_each_gets_16_cobots_and_at_least_one(cobots, cpus, hosts):
+    assert default_hosts(cobots, cpus) == hosts
 
 
 def _hosts(lau):
