@@ -16,7 +16,6 @@ import os
 import shutil
 import sys
 import warnings
-from pathlib import Path
 
 os.environ["SHAPESHIFTER_NATIVE"] = "0"  # this script reads the sources it compiles: no warning that they changed
 from fsw.core.native import MANIFEST, ROOT, compiled_beside, digest, stale
@@ -55,6 +54,7 @@ MODULES = [
     "fsw/cobot/node.py",
     "fsw/cobot/host.py",
 ]
+PACKAGES = ("fsw", "hil", "sim_bridge")  # where the compiled modules live (no other extensions there)
 GROUP = "fsw.native"  # the shared library of the group: fsw/native__mypyc.*.so
 MYPY_FLAGS = ["--ignore-missing-imports", "--follow-imports=silent"]
 BUILD_DIR = ROOT / "build" / "native"
@@ -69,10 +69,11 @@ def wanted() -> dict[str, dict[str, str]]:
 
 
 def remove_built() -> None:
-    """The manifest first (the sources win from then on), then every extension of the group."""
+    """The manifest first (the sources win from then on), then every extension in the packages:
+    those of a module dropped from MODULES too, which Python would still import before its source."""
     MANIFEST.unlink(missing_ok=True)
-    for source in MODULES + ["fsw/native__mypyc.py"]:
-        for built in (ROOT / source).parent.glob(Path(source).stem + ".*.so"):
+    for package in PACKAGES:
+        for built in (ROOT / package).rglob("*.so"):
             built.unlink()
 
 
