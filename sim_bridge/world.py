@@ -32,7 +32,7 @@ class World:
         pybullet.setPhysicsEngineParameter(fixedTimeStep=dt, numSubSteps=1, physicsClientId=self._client)
         self.terrain = terrain
         self.ground = self._add_terrain(terrain)  # its static bodies
-        self._level_radius_sq = terrain.level_radius() ** 2
+        self._level_radius = terrain.level_radius()
         self._tunnel_boxes: list[tuple[Vec, Vec]] = []  # (min, max) corners of the tunnel's bodies
         self._tunnel_near_disc = False  # whether a tunnel box reaches over the level disc
 
@@ -86,7 +86,7 @@ class World:
         """The cave's floor, walls, roof and far end as static boxes (ground friction)."""
         bodies = [self._as_ground(self._box(0.0, box.size, box.centre, box.yaw)) for box in cave.boxes()]
         self._tunnel_boxes += [self._p.getAABB(body, physicsClientId=self._client) for body in bodies]
-        r = math.sqrt(self._level_radius_sq)
+        r = self._level_radius
         self._tunnel_near_disc = any(lo[0] <= r and hi[0] >= -r and lo[1] <= r and hi[1] >= -r and hi[2] >= 0.0
                                      for lo, hi in self._tunnel_boxes)
         return bodies
@@ -118,9 +118,8 @@ class World:
         box meets none of the tunnel's, is clear without a ray: the disc is convex and the ground
         under it level, so the segment stays above it (a ray across a heightfield costs pybullet
         7-14 us). The others go in one rayTestBatch (split only beyond pybullet's batch limit)."""
-        over: dict[Vec, bool] = {}
         near = self._tunnel_near_disc
-        clear = [self._over_level_disc(a, over) and self._over_level_disc(b, over) and not (near and self._meets_tunnel(a, b))
+        clear = [self._over_level_disc(a) and self._over_level_disc(b) and not (near and self._meets_tunnel(a, b))
                  for a, b in pairs]
         rays = [i for i, c in enumerate(clear) if not c]
         for i, hit in zip(rays, self.ray_clear([pairs[i] for i in rays])):
@@ -138,12 +137,9 @@ class World:
             clear.extend(hit[0] == -1 for hit in hits)
         return clear
 
-    def _over_level_disc(self, point: Vec, memo: dict[Vec, bool]) -> bool:
-        over = memo.get(point)
-        if over is None:
-            x, y, z = point
-            over = memo[point] = z > 0.0 and x * x + y * y < self._level_radius_sq
-        return over
+    def _over_level_disc(self, point: Vec) -> bool:
+        x, y, z = point
+        return z > 0.0 and x * x + y * y < self._level_radius ** 2
 
     def _meets_tunnel(self, a: Vec, b: Vec) -> bool:
         """Whether the segment's box meets a tunnel box's (asked only when one reaches over the disc)."""

@@ -124,6 +124,25 @@ class SwarmClock(SimClock):
         self._transport.close()
 
 
+LOG_FLUSH_US = 1_000_000  # a Cobot writes its telemetry log out every simulated second
+
+
+async def until_logged(read, within_sim_s: float, what: str, stall_s: float = 10.0):
+    """`read()` (a reading of a telemetry log) once per simulated second until it is truthy, and
+    its value; fails when `within_sim_s` of simulation time pass first, or when the swarm's
+    clock stops for `stall_s` wall seconds."""
+    clock = SwarmClock(asyncio.get_running_loop())
+    try:
+        assert await clock.next_tick(stall_s), "the simulation clock is not running"
+        end = clock.usec + within_sim_s * 1e6
+        while not (value := read()):
+            assert clock.usec < end, f"{what}: not within {within_sim_s:g} simulated seconds"
+            assert await clock.until(clock.usec + LOG_FLUSH_US, stall_s), "the simulation clock stopped"
+        return value
+    finally:
+        clock.close()
+
+
 def read_tlog_texts(run_dir: Path, sysid: int) -> list[str]:
     """The STATUSTEXTs Cobot `sysid` has sent so far, from its telemetry log."""
     log = read_tlog(run_dir / "logs" / f"cobot-{sysid}.tlog")

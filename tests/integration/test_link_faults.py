@@ -5,7 +5,6 @@ back; corrupted frames are dropped by their CRC and counted."""
 
 from __future__ import annotations
 
-import asyncio
 import subprocess
 import sys
 import time
@@ -19,7 +18,9 @@ from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
 from fsw.core.mavlink import mav
 from fsw.core.keys import HOMEBASE_SYSID
 from tests.integration.conftest import COBOTS
-from tests.integration.ground import Gcs, first, hears_ground_station, mavsdk_drone, node_status, silences_before_data_link_loss
+from tests.integration.ground import (
+    Gcs, first, hears_ground_station, mavsdk_drone, node_status, silences_before_data_link_loss, until_logged,
+)
 
 pytestmark = pytest.mark.integration
 
@@ -88,20 +89,17 @@ async def test_partition_triggers_the_data_link_loss_failsafe_and_the_link_comes
             await first(telemetry.subscribe_health(), lambda h: h.is_armable, 60)
             # armed before this MAVSDK's heartbeats reach it, the Cobot would fail safe at once: the
             # ground station it heard last is an earlier test's, gone for longer than COM_DL_LOSS_T
-            deadline = time.monotonic() + 60
-            while not hears_ground_station(swarm["run_dir"], SYSID, loss_t / 4):
-                assert time.monotonic() < deadline, "the Cobot never heard this ground station"
-                await asyncio.sleep(0.5)  # polls the log, whose stamps are simulation time
+            await until_logged(lambda: hears_ground_station(swarm["run_dir"], SYSID, loss_t / 4), 60,
+                               "the Cobot hears this ground station")
             await action.arm()
             await action.takeoff()
             await first(telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.HOLD, 90)
             earlier = len(silences_before_data_link_loss(swarm["run_dir"], SYSID))
             fault("partition", rest, NODE)
             # cut off, the Cobot counts COM_DL_LOSS_T of silence, then fails safe (Hold, in its log)
-            deadline = time.monotonic() + 120
-            while len(silences := silences_before_data_link_loss(swarm["run_dir"], SYSID)) == earlier:
-                assert time.monotonic() < deadline, "no data-link-loss failsafe"
-                await asyncio.sleep(1.0)
+            await until_logged(lambda: len(silences_before_data_link_loss(swarm["run_dir"], SYSID)) > earlier, 3 * loss_t,
+                               "a data-link-loss failsafe")
+            silences = silences_before_data_link_loss(swarm["run_dir"], SYSID)
             # counted from the last ground-station heartbeat it heard, in simulation time (the log's
             # stamps): MAVSDK beats once a wall second, several simulated seconds at --speed 3
             assert loss_t <= silences[earlier] < loss_t + 1.0

@@ -21,6 +21,7 @@ from fsw.core.tlog import read_tlog
 from fsw.cobot.topics import NavState
 from tests.integration.ground import (
     Gcs, disarmed, first, hears_ground_station, int_wire, mavsdk_drone, mode_is, silences_before_data_link_loss,
+    until_logged,
 )
 
 pytestmark = pytest.mark.integration
@@ -96,18 +97,15 @@ def test_data_link_loss_lands_after_com_dl_loss_t(swarm):
     try:
         set_dll_act(gcs, 3)
         loss_t = 10.0  # COM_DL_LOSS_T default
-        deadline = time.monotonic() + 60
-        while not hears_ground_station(swarm["run_dir"], SYSID, loss_t / 4):
-            assert time.monotonic() < deadline, "the Cobot never heard this ground station"
-            time.sleep(0.5)  # polls the log, whose stamps are simulation time
+        asyncio.run(until_logged(lambda: hears_ground_station(swarm["run_dir"], SYSID, loss_t / 4), 60,
+                                 "the Cobot hears this ground station"))
         gcs.take_off()
         earlier = len(silences_before_data_link_loss(swarm["run_dir"], SYSID))
         gcs.stop_heartbeat()
         gcs.wait("HEARTBEAT", 60, mode_is(SYSID, NavState.AUTO_LAND))
-        deadline = time.monotonic() + 30  # the log is written out every simulated second
-        while len(silences := silences_before_data_link_loss(swarm["run_dir"], SYSID)) == earlier:
-            assert time.monotonic() < deadline, "no data-link-loss STATUSTEXT in the log"
-            time.sleep(0.5)
+        asyncio.run(until_logged(lambda: len(silences_before_data_link_loss(swarm["run_dir"], SYSID)) > earlier, 5,
+                                 "the data-link-loss STATUSTEXT in the log"))  # sent as the mode changed
+        silences = silences_before_data_link_loss(swarm["run_dir"], SYSID)
         # counted from the last ground-station heartbeat the Cobot heard, in simulation time
         assert loss_t <= silences[earlier] < loss_t + 1.0, silences
         gcs.wait("HEARTBEAT", 120, disarmed(SYSID))
