@@ -28,7 +28,7 @@ from fsw.core.mavlink import Codec, mav
 from fsw.core.node_status import encode_status
 from fsw.core.params import ParamStore
 from fsw.core.runtime import settle_heap
-from fsw.core.transport import Inbox, Publisher, Transport
+from fsw.core.transport import Inbox, Publisher, Transport, Wake
 from hil.barrier import LockstepBarrier
 from hil.contract import actuator_answers, encode_batch, encode_step
 from sim_bridge.airframe import Airframe
@@ -83,7 +83,7 @@ class SimBridge:
         self.time_usec = 0
         self._applied: set[int] = set()  # vehicles whose motor commands for this step are applied
         self._next_links = 0
-        self._wake = threading.Event()  # set by every arrival in `_inbox` (Zenoh's threads)
+        self._wake = Wake()  # set by every arrival in `_inbox` (Zenoh's threads)
         self._presence = Inbox(keyed=True, wake=self._wake)
         self._answers = Inbox(keyed=True, wake=self._wake)
 
@@ -102,7 +102,7 @@ class SimBridge:
         if alive:
             self.host_of[sysid] = host
             if host not in self.sensor_pubs:
-                self.sensor_pubs[host] = self.transport.publisher(self.keys.hil_sensor(host), express=True)
+                self.sensor_pubs[host] = self.transport.publisher(self.keys.hil_sensor(host), lockstep=True)
             if sysid not in self.vehicles:
                 self._spawn(sysid)
             self.barrier.expect(sysid)
@@ -143,7 +143,7 @@ class SimBridge:
     # --- the loop ----------------------------------------------------------------------------
     def run(self, stop: threading.Event) -> int:
         t = self.transport
-        t.inbox(self.keys.hil_actuator("*"), into=self._answers)
+        t.inbox(self.keys.hil_actuator("*"), into=self._answers, lockstep=True)
         t.presence_inbox(self.keys.hosted("*", "cobot-$*"), self._presence)
         t.declare_presence(self.keys.alive(SIM_NODE))
         clock = t.publisher(self.keys.clock)
@@ -196,7 +196,6 @@ class SimBridge:
                 return
             status.put(self._status_frame())
             self._wake.wait(min(1.0, deadline - now))
-            self._wake.clear()
             self._drain()
 
     def _lockstep(self, links: Publisher) -> None:
@@ -223,7 +222,6 @@ class SimBridge:
             if remaining <= 0:
                 break
             self._wake.wait(remaining)
-            self._wake.clear()
             self._drain()
         for sysid in barrier.expire(time.monotonic()):
             self.vehicles[sysid].cut_motors()

@@ -30,8 +30,6 @@ from hil.contract import BatchError, decode_batch
 
 log = logging.getLogger("host")
 
-STOP_POLL_S = 0.2  # how often a host with no step to run looks at its stop flag
-
 
 def cobot_params(sysid: int, run_dir: Path | None) -> ParamStore:
     """A Cobot's own parameters, persisted in <run_dir>/state/cobot-K.params.json."""
@@ -130,7 +128,8 @@ def run_host(host: CobotHost, transport: Transport, keys: Keys, stop: threading.
     """Serve the host on Zenoh until `stop`; exit status 1 if every Cobot of it failed."""
     t = transport
     host.air.open(t, keys)
-    actuator = t.publisher(keys.hil_actuator(host.name), express=True)
+    sensors = t.lockstep_mailbox(keys.hil_sensor(host.name))  # before the simulator learns of the host
+    actuator = t.publisher(keys.hil_actuator(host.name), lockstep=True)
     status = {sysid: t.publisher(keys.status(cobot.node)) for sysid, cobot in host.cobots.items()}
     presence = {sysid: (t.declare_presence(keys.alive(cobot.node)), t.declare_presence(keys.hosted(host.name, cobot.node)))
                 for sysid, cobot in host.cobots.items()}
@@ -140,18 +139,13 @@ def run_host(host: CobotHost, transport: Transport, keys: Keys, stop: threading.
             token.withdraw()
 
     host.on_failure = withdraw
-    wake = threading.Event()
-    sensors = t.latest(keys.hil_sensor(host.name), wake)
     log.info("%s up with %s, waiting for the simulator", host.name, ", ".join(c.node for c in host.cobots.values()))
     settle_heap()
     try:
         while not stop.is_set() and host.cobots:
-            if not wake.wait(STOP_POLL_S):
-                continue
-            wake.clear()
             payload = sensors.take()
-            if payload is None:
-                continue
+            if payload is None:  # interrupted: the process is stopping
+                break
             answer = host.step(payload)
             if answer:
                 actuator.put(answer)

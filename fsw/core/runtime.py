@@ -109,12 +109,24 @@ def yield_to_simulator() -> None:
 def run_stepping_node(main: Callable[[Transport, threading.Event], int], endpoint: str) -> int:
     """Run a node whose loop is the lockstep step, in this thread without asyncio (the sim and
     the Cobot hosts: see `transport.Inbox` for why), as a Zenoh peer (the lockstep goes straight
-    between peers, not through the router). SIGINT and SIGTERM set `stop`; the node's loop must
-    look at it at least every half second."""
+    between peers, not through the router). SIGINT and SIGTERM set `stop` and interrupt the
+    transport's mailboxes; the node's loop must look at `stop` at least every half second when
+    it is not blocked in one. A thread of its own does it, woken through Python's signal wake-up
+    pipe: a thread blocked in a mailbox runs no Python signal handler until it returns."""
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
+    woken, wake = os.pipe()
+    os.set_blocking(wake, False)
+    signal.set_wakeup_fd(wake)  # written in the signal handler's C part, whichever thread it ran on
     transport = Transport(endpoint, peer=True)
+
+    def take_signals() -> None:
+        os.read(woken, 1)
+        stop.set()
+        transport.interrupt()
+
+    threading.Thread(target=take_signals, name="signals", daemon=True).start()
     try:
         transport.open()
     except TransportError as exc:

@@ -5,27 +5,28 @@ samples on its own threads; the callbacks here do nothing but hand the key and t
 asyncio loop (`call_soon_threadsafe`), because one slow callback would delay every other
 subscriber of the session, or, for data the loop reads once per step anyway, append them to an
 `Inbox` without waking the loop (a process whose loop is the lockstep step waits on such an inbox
-with a `threading.Event` instead of an asyncio loop). Everything declared is remembered and undeclared by `close()`, which
+with a `Wake` instead of an asyncio loop). Everything declared is remembered and undeclared by `close()`, which
 every process calls on every exit path: a session with live callback subscribers hangs at exit.
 """
 
 from __future__ import annotations
 
+import _thread
 import asyncio
 import json
-import threading
 from collections import deque
 from typing import Callable
 
 import zenoh
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+LOCKSTEP_MAX_BYTES = 65_000  # the largest lockstep message: under Zenoh's batch (65535 bytes) with its headers
 
 Handler = Callable[[str, bytes], None]
 PresenceHandler = Callable[[str, bool], None]
 
 
-def _config(mode: str, endpoint: str) -> zenoh.Config:
+def _config(mode: str, endpoint: str, *, low_latency: bool = False) -> zenoh.Config:
     config = zenoh.Config()
     config.insert_json5("mode", json.dumps(mode))
     config.insert_json5("scouting/multicast/enabled", "false")
@@ -40,6 +41,19 @@ def _config(mode: str, endpoint: str) -> zenoh.Config:
             host = endpoint.split("/", 1)[1].rsplit(":", 1)[0]
             listen = host if host.startswith("127.") or host in ("localhost", "[::1]") else "0.0.0.0"
             config.insert_json5("listen/endpoints", json.dumps([f"tcp/{listen}:0"]))
+        if low_latency:
+            # Zenoh's low-latency unicast transport writes a put to the socket in the caller's
+            # thread instead of handing it to a transmit task: a round trip between two
+            # processes 190-215 -> 125-140 us (measured alternately). It has no priorities and
+            # no fragmentation (nothing larger than a batch, LOCKSTEP_MAX_BYTES), so only the
+            # lockstep's session uses it; a link to a session without it falls back to Zenoh's
+            # usual transport. Of two such peers only the one with the greater id connects to the
+            # other: when both did at once, now and then no message ever crossed between them
+            # (2 in 30 openings; none in 120 so).
+            config.insert_json5("transport/unicast/lowlatency", "true")
+            config.insert_json5("transport/unicast/qos/enabled", "false")
+            config.insert_json5("scouting/gossip/autoconnect_strategy",
+                                json.dumps({"peer": {"to_router": "always", "to_peer": "greater-zid"}}))
         # A client that cannot reach the router must fail fast and say so, not wait forever.
         config.insert_json5("connect/timeout_ms", "5000")
         config.insert_json5("connect/exit_on_failure", "true")
@@ -71,18 +85,40 @@ class Presence:
         self._transport._undeclare(self._token)
 
 
+class Wake:
+    """A wake-up for the one thread that waits on Zenoh arrivals, set by any thread: a bare lock,
+    held while there is nothing to take, released by `set`. A `threading.Event` does the same
+    through a condition variable written in Python, on both sides of every wake-up: a round trip
+    between two processes (as the simulator and a host make one per step) took 180-190 us this
+    way against 210-235 with an Event, measured alternately."""
+
+    def __init__(self) -> None:
+        self._lock = _thread.allocate_lock()
+        self._lock.acquire()
+
+    def set(self) -> None:
+        try:
+            self._lock.release()
+        except RuntimeError:
+            pass  # set already, not taken yet
+
+    def wait(self, timeout: float) -> bool:
+        """True, taking the wake-up, once set since the last wait; False after `timeout` seconds."""
+        return self._lock.acquire(timeout=max(timeout, 0.0))
+
+
 class Inbox:
     """The samples of some subscriptions in arrival order, kept until their reader drains them:
     payloads, or with `keyed` (key, payload) pairs, or presence changes as (key, alive).
 
     For traffic read once per step (the radio, the lockstep): storing a sample is all its arrival
     needs, and waking an asyncio loop for each costs more than handling it. A reader that waits
-    for traffic passes `wake`, a `threading.Event` set on every arrival (a thread woken by an
-    Event answers in about half the time an asyncio loop woken through its self-pipe takes:
-    0.52 against 1.2 ms for a round trip through the router). A deque's append and popleft are
+    for traffic passes `wake`, a `Wake` set on every arrival (a thread woken so answers in about
+    half the time an asyncio loop woken through its self-pipe takes: 0.52 against 1.2 ms for a
+    round trip through the router). A deque's append and popleft are
     atomic, so the Zenoh threads and the reader need no lock."""
 
-    def __init__(self, *, keyed: bool = False, wake: threading.Event | None = None) -> None:
+    def __init__(self, *, keyed: bool = False, wake: Wake | None = None) -> None:
         self._items: deque = deque()
         self._keyed = keyed
         self._wake = wake
@@ -107,7 +143,7 @@ class Latest:
     """The newest payload on a key, a one-slot mailbox: a reader that falls behind skips to the
     newest instead of queueing. Sets `wake`, if given, on every arrival."""
 
-    def __init__(self, wake: threading.Event | None = None) -> None:
+    def __init__(self, wake: Wake | None = None) -> None:
         self._slot: deque[bytes] = deque(maxlen=1)
         self._wake = wake
 
@@ -127,6 +163,22 @@ class Latest:
         return slot.popleft() if slot else None
 
 
+class Mailbox:
+    """The newest payload on a key, for the one thread that blocks until it arrives (a host's
+    step): Zenoh's ring channel of one, filled on Zenoh's threads without a Python callback or the
+    GIL. A round trip with the simulator took 135-142 us so against 142-201 through a `Latest`
+    and a `Wake` (measured alternately). `take` returns None once the mailbox is closed."""
+
+    def __init__(self, subscriber: zenoh.Subscriber) -> None:
+        self._subscriber = subscriber
+
+    def take(self) -> bytes | None:
+        try:
+            return self._subscriber.handler.recv().payload.to_bytes()
+        except zenoh.ZError:  # undeclared: closed by `Transport.interrupt` or `close`
+            return None
+
+
 class Transport:
     """One Zenoh session of a process, bound to its asyncio loop."""
 
@@ -137,7 +189,9 @@ class Transport:
         self.router = router
         self.peer = peer
         self._session: zenoh.Session | None = None
+        self._lockstep_session: zenoh.Session | None = None
         self._declared: list = []
+        self._mailboxes: list[zenoh.Subscriber] = []
         self._loop: asyncio.AbstractEventLoop | None = None
 
     def open(self, loop: asyncio.AbstractEventLoop | None = None) -> "Transport":
@@ -157,11 +211,27 @@ class Transport:
             raise TransportError("transport is not open")
         return self._session
 
-    def publisher(self, key: str, *, express: bool = False) -> Publisher:
-        """Declare a publisher. By default not express: Zenoh's batching packs bursts (a node's
-        radio packets, statuses) into one write. `express` for the lockstep messages, one per
-        host and step, on the critical path of every step: a batched put may wait for company."""
-        pub = self.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK, express=express)
+    def _session_for(self, lockstep: bool) -> zenoh.Session:
+        """The session of this process, or with `lockstep` the one of its lockstep messages (the
+        simulator's and the hosts' hil/ keys): a second peer session on Zenoh's low-latency
+        transport, opened on first use."""
+        main = self.session
+        if not lockstep:
+            return main
+        if self._lockstep_session is None:
+            try:
+                self._lockstep_session = zenoh.open(_config("peer", self.endpoint, low_latency=True))
+            except zenoh.ZError as exc:
+                raise TransportError(f"cannot open the lockstep session on {self.endpoint}: {exc}") from exc
+        return self._lockstep_session
+
+    def publisher(self, key: str, *, lockstep: bool = False) -> Publisher:
+        """Declare a publisher. By default batched: Zenoh packs bursts (a node's radio packets,
+        statuses) into one write. `lockstep` for the lockstep's messages, one per host and step,
+        on the critical path of every step and never larger than LOCKSTEP_MAX_BYTES: express (a
+        batched put may wait for company) on the lockstep session."""
+        pub = self._session_for(lockstep).declare_publisher(
+            key, congestion_control=zenoh.CongestionControl.BLOCK, express=lockstep)
         self._declared.append(pub)
         return Publisher(pub)
 
@@ -181,16 +251,17 @@ class Transport:
 
         self._declared.append(self.session.declare_subscriber(key, on_sample))
 
-    def inbox(self, *keys: str, into: Inbox | None = None, remote_only: bool = True) -> Inbox:
+    def inbox(self, *keys: str, into: Inbox | None = None, remote_only: bool = True, lockstep: bool = False) -> Inbox:
         """An `Inbox` (a new one, or `into`) of the samples put on `keys`; with `remote_only`
-        (the default) this session's own puts are left out."""
+        (the default) this session's own puts are left out; `lockstep` as for `publisher`."""
         inbox = into if into is not None else Inbox()
         origin = zenoh.Locality.REMOTE if remote_only else zenoh.Locality.ANY
+        session = self._session_for(lockstep)
         for key in keys:
-            self._declared.append(self.session.declare_subscriber(key, inbox._on_sample, allowed_origin=origin))
+            self._declared.append(session.declare_subscriber(key, inbox._on_sample, allowed_origin=origin))
         return inbox
 
-    def latest(self, key: str, wake: threading.Event | None = None, into: Latest | None = None, *,
+    def latest(self, key: str, wake: Wake | None = None, into: Latest | None = None, *,
                remote_only: bool = False) -> Latest:
         """A `Latest` mailbox (a new one, or `into`) of the samples on `key`, this session's own
         included unless `remote_only`."""
@@ -198,6 +269,19 @@ class Transport:
         origin = zenoh.Locality.REMOTE if remote_only else zenoh.Locality.ANY
         self._declared.append(self.session.declare_subscriber(key, latest._on_sample, allowed_origin=origin))
         return latest
+
+    def lockstep_mailbox(self, key: str) -> Mailbox:
+        """A `Mailbox` of the lockstep's messages on `key` (the lockstep session, as for `publisher`)."""
+        subscriber = self._session_for(True).declare_subscriber(key, zenoh.handlers.RingChannel(1))
+        self._declared.append(subscriber)
+        self._mailboxes.append(subscriber)
+        return Mailbox(subscriber)
+
+    def interrupt(self) -> None:
+        """Close every `Mailbox`, so that a thread blocked in one returns; for another thread (a
+        thread blocked there runs no Python code, signal handlers included)."""
+        for subscriber in self._mailboxes:
+            self._undeclare(subscriber)
 
     def presence_inbox(self, key: str, inbox: Inbox) -> Inbox:
         """Presence changes of the tokens matching `key` into `inbox` as (key, alive), those that
@@ -244,9 +328,10 @@ class Transport:
                 entity.undeclare()
             except zenoh.ZError:
                 pass
-        if self._session is not None:
-            session, self._session = self._session, None
-            try:
-                session.close()
-            except zenoh.ZError:
-                pass
+        for session in (self._lockstep_session, self._session):
+            if session is not None:
+                try:
+                    session.close()
+                except zenoh.ZError:
+                    pass
+        self._lockstep_session = self._session = None

@@ -1,13 +1,19 @@
 """The Zenoh transport through a real router: an inbox keeps what other sessions put on its keys,
 each publisher's samples in order (Zenoh orders per publisher, not across keys), and never the
-session's own puts; unicast radio keys reach only their next hop."""
+session's own puts; unicast radio keys reach only their next hop; the lockstep session's mailbox
+keeps the newest step and lets go of its reader when interrupted."""
 
 import asyncio
 import contextlib
+import signal
 import socket
+import subprocess
+import sys
+import threading
+import time
 
 from fsw.core.keys import Keys
-from fsw.core.transport import Transport
+from fsw.core.transport import LOCKSTEP_MAX_BYTES, Transport
 
 DEADLINE_S = 10.0
 
@@ -85,3 +91,85 @@ def test_a_remote_only_latest_value_leaves_out_the_sessions_own_puts():
             assert held.take() != b"stale"  # (a late copy of the probing change may still come)
 
     asyncio.run(run())
+
+
+def test_a_lockstep_mailbox_holds_the_newest_message_and_an_interrupt_frees_its_reader():
+    async def run():
+        with two_sessions(asyncio.get_running_loop()) as (sim, host):
+            key = Keys("mailbox-test").hil_sensor("host-1")
+            mailbox = host.lockstep_mailbox(key)
+            step = sim.publisher(key, lockstep=True)
+            got: list = []
+            reader = threading.Thread(target=lambda: got.append(mailbox.take()))
+            reader.start()
+            deadline = time.monotonic() + DEADLINE_S
+            while reader.is_alive():  # until the subscription has reached the simulator's session
+                assert time.monotonic() < deadline, "no step reached the mailbox"
+                step.put(b"step 1")
+                reader.join(0.01)
+            assert got == [b"step 1"]
+            step.put(b"step 2")
+            step.put(b"step 3")
+            while (newest := mailbox.take()) != b"step 3":  # a reader that fell behind skips to the newest
+                assert newest in (b"step 1", b"step 2") and time.monotonic() < deadline
+            reader = threading.Thread(target=lambda: got.append(mailbox.take()))
+            reader.start()
+            host.interrupt()
+            reader.join(DEADLINE_S)
+            assert not reader.is_alive() and got[-1] is None
+
+    asyncio.run(run())
+
+
+def test_messages_larger_than_a_lockstep_message_still_cross_between_peers():
+    """The lockstep session's transport cannot carry them: the process's own session must, as the
+    propagation table of 100 Cobots (about 200 kB) needs."""
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    with contextlib.ExitStack() as stack:
+        router = Transport(endpoint, router=True).open()
+        stack.callback(router.close)
+        sender, receiver = (Transport(endpoint, peer=True).open() for _ in range(2))
+        stack.callback(sender.close)
+        stack.callback(receiver.close)
+        for session in (sender, receiver):
+            session.publisher("big-test/lockstep", lockstep=True)  # both open their lockstep session too
+        key = Keys("big-test").sim_links
+        latest, table = receiver.latest(key), sender.publisher(key)
+        big = bytes(range(256)) * (4 * LOCKSTEP_MAX_BYTES // 256)
+        deadline = time.monotonic() + DEADLINE_S
+        while latest.take() != big:
+            assert time.monotonic() < deadline, "the large message never arrived"
+            table.put(big)
+            time.sleep(0.05)
+
+
+STOPPING_NODE = """
+import signal, sys
+from fsw.core.runtime import run_stepping_node
+
+def main(transport, stop):
+    mailbox = transport.lockstep_mailbox("stop-test/hil/host-1/sensor")
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})  # the signal must land on another thread
+    print("blocked", flush=True)
+    print("took", mailbox.take(), stop.is_set(), flush=True)
+    return 0
+
+sys.exit(run_stepping_node(main, sys.argv[1]))
+"""
+
+
+def test_a_stepping_node_blocked_in_its_mailbox_stops_on_sigterm():
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    router = Transport(endpoint, router=True).open()
+    try:
+        node = subprocess.Popen([sys.executable, "-c", STOPPING_NODE, endpoint], stdout=subprocess.PIPE, text=True)
+        try:
+            assert node.stdout.readline() == "blocked\n"
+            node.send_signal(signal.SIGTERM)
+            assert node.wait(timeout=DEADLINE_S) == 0
+            assert node.stdout.read() == "took None True\n"
+        finally:
+            node.kill()
+            node.wait()
+    finally:
+        router.close()
