@@ -102,7 +102,7 @@ class SimBridge:
         if alive:
             self.host_of[sysid] = host
             if host not in self.sensor_pubs:
-                self.sensor_pubs[host] = self.transport.publisher(self.keys.hil_sensor(host), lockstep=True)
+                self.sensor_pubs[host] = self.transport.publisher(self.keys.hil_sensor(host), express=True)
             if sysid not in self.vehicles:
                 self._spawn(sysid)
             self.barrier.expect(sysid)
@@ -143,7 +143,7 @@ class SimBridge:
     # --- the loop ----------------------------------------------------------------------------
     def run(self, stop: threading.Event) -> int:
         t = self.transport
-        t.inbox(self.keys.hil_actuator("*"), into=self._answers, lockstep=True)
+        t.inbox(self.keys.hil_actuator("*"), into=self._answers)
         t.presence_inbox(self.keys.hosted("*", "cobot-$*"), self._presence)
         t.declare_presence(self.keys.alive(SIM_NODE))
         clock = t.publisher(self.keys.clock)

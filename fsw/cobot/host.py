@@ -129,7 +129,7 @@ def run_host(host: CobotHost, transport: Transport, keys: Keys, stop: threading.
     t = transport
     host.air.open(t, keys)
     sensors = t.lockstep_mailbox(keys.hil_sensor(host.name))  # before the simulator learns of the host
-    actuator = t.publisher(keys.hil_actuator(host.name), lockstep=True)
+    actuator = t.publisher(keys.hil_actuator(host.name), express=True)
     status = {sysid: t.publisher(keys.status(cobot.node)) for sysid, cobot in host.cobots.items()}
     presence = {sysid: (t.declare_presence(keys.alive(cobot.node)), t.declare_presence(keys.hosted(host.name, cobot.node)))
                 for sysid, cobot in host.cobots.items()}

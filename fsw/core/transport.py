@@ -20,13 +20,12 @@ from typing import Callable
 import zenoh
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-LOCKSTEP_MAX_BYTES = 65_000  # the largest lockstep message: under Zenoh's batch (65535 bytes) with its headers
 
 Handler = Callable[[str, bytes], None]
 PresenceHandler = Callable[[str, bool], None]
 
 
-def _config(mode: str, endpoint: str, *, low_latency: bool = False) -> zenoh.Config:
+def _config(mode: str, endpoint: str) -> zenoh.Config:
     config = zenoh.Config()
     config.insert_json5("mode", json.dumps(mode))
     config.insert_json5("scouting/multicast/enabled", "false")
@@ -41,19 +40,6 @@ def _config(mode: str, endpoint: str, *, low_latency: bool = False) -> zenoh.Con
             host = endpoint.split("/", 1)[1].rsplit(":", 1)[0]
             listen = host if host.startswith("127.") or host in ("localhost", "[::1]") else "0.0.0.0"
             config.insert_json5("listen/endpoints", json.dumps([f"tcp/{listen}:0"]))
-        if low_latency:
-            # Zenoh's low-latency unicast transport writes a put to the socket in the caller's
-            # thread instead of handing it to a transmit task: a round trip between two
-            # processes 190-215 -> 125-140 us (measured alternately). It has no priorities and
-            # no fragmentation (nothing larger than a batch, LOCKSTEP_MAX_BYTES), so only the
-            # lockstep's session uses it; a link to a session without it falls back to Zenoh's
-            # usual transport. Of two such peers only the one with the greater id connects to the
-            # other: when both did at once, now and then no message ever crossed between them
-            # (2 in 30 openings; none in 120 so).
-            config.insert_json5("transport/unicast/lowlatency", "true")
-            config.insert_json5("transport/unicast/qos/enabled", "false")
-            config.insert_json5("scouting/gossip/autoconnect_strategy",
-                                json.dumps({"peer": {"to_router": "always", "to_peer": "greater-zid"}}))
         # A client that cannot reach the router must fail fast and say so, not wait forever.
         config.insert_json5("connect/timeout_ms", "5000")
         config.insert_json5("connect/exit_on_failure", "true")
@@ -166,8 +152,8 @@ class Latest:
 class Mailbox:
     """The newest payload on a key, for the one thread that blocks until it arrives (a host's
     step): Zenoh's ring channel of one, filled on Zenoh's threads without a Python callback or the
-    GIL. A round trip with the simulator took 135-142 us so against 142-201 through a `Latest`
-    and a `Wake` (measured alternately). `take` returns None once the mailbox is closed."""
+    GIL. A round trip between two processes each so took 151-174 us against 180-188 with a
+    `Wake` at each end (measured alternately). `take` returns None once the mailbox is closed."""
 
     def __init__(self, subscriber: zenoh.Subscriber) -> None:
         self._subscriber = subscriber
@@ -189,7 +175,6 @@ class Transport:
         self.router = router
         self.peer = peer
         self._session: zenoh.Session | None = None
-        self._lockstep_session: zenoh.Session | None = None
         self._declared: list = []
         self._mailboxes: list[zenoh.Subscriber] = []
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -211,27 +196,11 @@ class Transport:
             raise TransportError("transport is not open")
         return self._session
 
-    def _session_for(self, lockstep: bool) -> zenoh.Session:
-        """The session of this process, or with `lockstep` the one of its lockstep messages (the
-        simulator's and the hosts' hil/ keys): a second peer session on Zenoh's low-latency
-        transport, opened on first use."""
-        main = self.session
-        if not lockstep:
-            return main
-        if self._lockstep_session is None:
-            try:
-                self._lockstep_session = zenoh.open(_config("peer", self.endpoint, low_latency=True))
-            except zenoh.ZError as exc:
-                raise TransportError(f"cannot open the lockstep session on {self.endpoint}: {exc}") from exc
-        return self._lockstep_session
-
-    def publisher(self, key: str, *, lockstep: bool = False) -> Publisher:
-        """Declare a publisher. By default batched: Zenoh packs bursts (a node's radio packets,
-        statuses) into one write. `lockstep` for the lockstep's messages, one per host and step,
-        on the critical path of every step and never larger than LOCKSTEP_MAX_BYTES: express (a
-        batched put may wait for company) on the lockstep session."""
-        pub = self._session_for(lockstep).declare_publisher(
-            key, congestion_control=zenoh.CongestionControl.BLOCK, express=lockstep)
+    def publisher(self, key: str, *, express: bool = False) -> Publisher:
+        """Declare a publisher. By default not express: Zenoh's batching packs bursts (a node's
+        radio packets, statuses) into one write. `express` for the lockstep messages, one per
+        host and step, on the critical path of every step: a batched put may wait for company."""
+        pub = self.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK, express=express)
         self._declared.append(pub)
         return Publisher(pub)
 
@@ -251,14 +220,13 @@ class Transport:
 
         self._declared.append(self.session.declare_subscriber(key, on_sample))
 
-    def inbox(self, *keys: str, into: Inbox | None = None, remote_only: bool = True, lockstep: bool = False) -> Inbox:
+    def inbox(self, *keys: str, into: Inbox | None = None, remote_only: bool = True) -> Inbox:
         """An `Inbox` (a new one, or `into`) of the samples put on `keys`; with `remote_only`
-        (the default) this session's own puts are left out; `lockstep` as for `publisher`."""
+        (the default) this session's own puts are left out."""
         inbox = into if into is not None else Inbox()
         origin = zenoh.Locality.REMOTE if remote_only else zenoh.Locality.ANY
-        session = self._session_for(lockstep)
         for key in keys:
-            self._declared.append(session.declare_subscriber(key, inbox._on_sample, allowed_origin=origin))
+            self._declared.append(self.session.declare_subscriber(key, inbox._on_sample, allowed_origin=origin))
         return inbox
 
     def latest(self, key: str, wake: Wake | None = None, into: Latest | None = None, *,
@@ -271,8 +239,8 @@ class Transport:
         return latest
 
     def lockstep_mailbox(self, key: str) -> Mailbox:
-        """A `Mailbox` of the lockstep's messages on `key` (the lockstep session, as for `publisher`)."""
-        subscriber = self._session_for(True).declare_subscriber(key, zenoh.handlers.RingChannel(1))
+        """A `Mailbox` of the lockstep's messages on `key`."""
+        subscriber = self.session.declare_subscriber(key, zenoh.handlers.RingChannel(1))
         self._declared.append(subscriber)
         self._mailboxes.append(subscriber)
         return Mailbox(subscriber)
@@ -328,10 +296,9 @@ class Transport:
                 entity.undeclare()
             except zenoh.ZError:
                 pass
-        for session in (self._lockstep_session, self._session):
-            if session is not None:
-                try:
-                    session.close()
-                except zenoh.ZError:
-                    pass
-        self._lockstep_session = self._session = None
+        if self._session is not None:
+            session, self._session = self._session, None
+            try:
+                session.close()
+            except zenoh.ZError:
+                pass

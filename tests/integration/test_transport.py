@@ -13,7 +13,7 @@ import threading
 import time
 
 from fsw.core.keys import Keys
-from fsw.core.transport import LOCKSTEP_MAX_BYTES, Transport
+from fsw.core.transport import Transport
 
 DEADLINE_S = 10.0
 
@@ -98,7 +98,7 @@ def test_a_lockstep_mailbox_holds_the_newest_message_and_an_interrupt_frees_its_
         with two_sessions(asyncio.get_running_loop()) as (sim, host):
             key = Keys("mailbox-test").hil_sensor("host-1")
             mailbox = host.lockstep_mailbox(key)
-            step = sim.publisher(key, lockstep=True)
+            step = sim.publisher(key, express=True)
             got: list = []
             reader = threading.Thread(target=lambda: got.append(mailbox.take()))
             reader.start()
@@ -119,28 +119,6 @@ def test_a_lockstep_mailbox_holds_the_newest_message_and_an_interrupt_frees_its_
             assert not reader.is_alive() and got[-1] is None
 
     asyncio.run(run())
-
-
-def test_messages_larger_than_a_lockstep_message_still_cross_between_peers():
-    """The lockstep session's transport cannot carry them: the process's own session must, as the
-    propagation table of 100 Cobots (about 200 kB) needs."""
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
-    with contextlib.ExitStack() as stack:
-        router = Transport(endpoint, router=True).open()
-        stack.callback(router.close)
-        sender, receiver = (Transport(endpoint, peer=True).open() for _ in range(2))
-        stack.callback(sender.close)
-        stack.callback(receiver.close)
-        for session in (sender, receiver):
-            session.publisher("big-test/lockstep", lockstep=True)  # both open their lockstep session too
-        key = Keys("big-test").sim_links
-        latest, table = receiver.latest(key), sender.publisher(key)
-        big = bytes(range(256)) * (4 * LOCKSTEP_MAX_BYTES // 256)
-        deadline = time.monotonic() + DEADLINE_S
-        while latest.take() != big:
-            assert time.monotonic() < deadline, "the large message never arrived"
-            table.put(big)
-            time.sleep(0.05)
 
 
 STOPPING_NODE = """

@@ -3,10 +3,8 @@
 
 import pytest
 
-from fsw.core.faults import MAX_COBOT_ID
 from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.rotation import q_from_euler
-from fsw.core.transport import LOCKSTEP_MAX_BYTES
 from hil.contract import (
     G_EARTH, NUM_CONTROLS, BatteryReading, ImuSample, NavFix, SensorStep, TruthState, BatchError,
     actuator_answers, decode_batch, decode_step, encode_actuators, encode_batch, encode_step,
@@ -183,11 +181,3 @@ def test_overrunning_sensor_batch_is_refused():
     with pytest.raises(BatchError, match="claims 500 bytes"):
         decode_batch(bytes([7, 0xF4, 0x01]) + b"z" * 10)
 
-
-def test_the_largest_batch_fits_one_lockstep_message():
-    """The lockstep session (Zenoh's low-latency transport) carries no message larger than a batch:
-    a host of every possible Cobot, each step with every frame, must still fit, both ways."""
-    codec = Codec(251, 0)
-    sensors = encode_batch((k, encode_step(codec, make_step())) for k in range(1, MAX_COBOT_ID + 1))
-    answers = b"".join(encode_actuators(Codec(k, 1), 123, [1.0] * 4, True) for k in range(1, MAX_COBOT_ID + 1))
-    assert len(sensors) <= LOCKSTEP_MAX_BYTES and len(answers) <= LOCKSTEP_MAX_BYTES
