@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from fsw.core.cli_args import keys_from, name_value, non_negative_float, positive_float, sysid
-from fsw.core.keys import DEFAULT_SWARM
+from fsw.core.keys import DEFAULT_SWARM, MAX_COBOT_ID
 from fsw.core.transport import DEFAULT_ENDPOINT
 from fsw.fault import add_parser as add_fault_parser, run as run_fault
 from fsw.launcher import COBOTS_PER_HOST_MIN
@@ -40,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="shapeshifter", description="Shapeshifter flight-software emulator: a Titan Cobot swarm that ground-control programs fly like PX4 SITL.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     launch = sub.add_parser("launch", help="start a swarm: Zenoh router, sim, homebase and N cobots", description="Start a swarm and show its live status until Ctrl-C or --duration.")
-    launch.add_argument("--cobots", type=_cobot_count(199), default=3, help="number of Cobots (default %(default)s)")
+    launch.add_argument("--cobots", type=_cobot_count(MAX_COBOT_ID), default=3, help="number of Cobots (default %(default)s)")
     launch.add_argument("--speed", type=non_negative_float, default=1.0, help="simulation speed: 1 real time (default), 0 as fast as possible")
     launch.add_argument("--duration", type=positive_float, default=None, help="stop cleanly after this many simulation seconds (exit status 0)")
     launch.add_argument("--run-dir", default=None, help="folder for logs and state (default: a new folder under runs/)")
@@ -55,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--battery", type=name_value, action="append", default=[], metavar="SYSID=FRACTION", help="initial state of charge of one Cobot, 0..1 (repeatable)")
     launch.add_argument("--no-table", action="store_true", help="print plain status lines instead of redrawing a table")
     hosting = launch.add_mutually_exclusive_group()
-    hosting.add_argument("--hosts", type=_cobot_count(199), default=None, metavar="H",
+    hosting.add_argument("--hosts", type=_cobot_count(MAX_COBOT_ID), default=None, metavar="H",
                          help="spread the Cobots over H host processes (default: one per core, here "
                               f"{os.cpu_count() or 1}, while each gets {COBOTS_PER_HOST_MIN} Cobots or more, and at least one: "
                               "while the simulator waits at the lockstep barrier every core can step Cobots, but each host "
@@ -104,8 +104,8 @@ def main(argv: list[str] | None = None) -> int:
 def _check_launch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     """What the options of `launch` must agree on; parser.error (exit status 2) when they do not."""
     last = args.first_sysid + args.cobots - 1
-    if last > 199:
-        parser.error(f"--first-sysid {args.first_sysid} with {args.cobots} cobots reaches system id {last}: at most 199")
+    if last > MAX_COBOT_ID:
+        parser.error(f"--first-sysid {args.first_sysid} with {args.cobots} cobots reaches system id {last}: at most {MAX_COBOT_ID}")
     if args.hosts is not None and args.hosts > args.cobots:
         parser.error(f"--hosts {args.hosts}: more hosts than the {args.cobots} cobots")
     if args.join is not None:

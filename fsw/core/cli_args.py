@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from fsw.core.keys import DEFAULT_SWARM, Keys
+from fsw.core.keys import DEFAULT_SWARM, MAX_COBOT_ID, Keys
 from fsw.core.transport import DEFAULT_ENDPOINT
 
 
@@ -45,13 +45,13 @@ def sysid(text: str) -> int:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if not 1 <= value <= 199:
-        raise argparse.ArgumentTypeError(f"system id {value} outside 1..199")
+    if not 1 <= value <= MAX_COBOT_ID:
+        raise argparse.ArgumentTypeError(f"system id {value} outside 1..{MAX_COBOT_ID}")
     return value
 
 
 def sysid_list(text: str) -> list[int]:
-    """System ids as ranges and lists: "3", "1-16", "1-4,9,12-13"; each once, within 1..199."""
+    """System ids as ranges and lists: "3", "1-16", "1-4,9,12-13"; each once, within 1..MAX_COBOT_ID."""
     ids: list[int] = []
     for part in text.split(","):
         first, dash, last = part.strip().partition("-")

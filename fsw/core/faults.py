@@ -1,7 +1,7 @@
 """Injected radio-link faults: the fault table of `ctl/faults`, its wire form and its wording.
 
 Pure logic, shared by `shapeshifter fault`, the homebase that keeps the table and the radio
-layers that apply it. A radio node is its MAVLink system id: Cobot K is K (1..199), the
+layers that apply it. A radio node is its MAVLink system id: Cobot K is K (1..MAX_COBOT_ID), the
 homebase is 200, and 0 means "every node".
 
 Wire form (dialect SS_LINK_FAULT, SS_FAULT_KIND): the table is one datagram holding one
@@ -23,11 +23,10 @@ import struct
 from dataclasses import dataclass, replace
 from typing import Iterable, Iterator, Mapping
 
-from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, radio_node_name, sysid_of_cobot_node
+from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, MAX_COBOT_ID, radio_node_name, sysid_of_cobot_node
 from fsw.core.mavlink import Codec, MAVLinkMessage, mav
 
 ALL_NODES = 0
-MAX_COBOT_ID = 199
 MAX_FAULT_ID = 0xFFFF  # fault_id is a uint16_t; 0 is never used
 
 LOSS = mav.SS_FAULT_LOSS

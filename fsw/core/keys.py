@@ -74,6 +74,7 @@ def host_name(sysids) -> str:
 
 HOMEBASE_NODE = "homebase"
 SIM_NODE = "sim"
+MAX_COBOT_ID = 199  # Cobot system ids are 1..199 (the homebase and the sim take ids above)
 HOMEBASE_SYSID = 200  # the Home-base's MAVLink system id, also its number as a radio node
 SIM_SYSID = 251  # source id of the sim bridge's HIL frames; never seen on a ground-control link
 
