@@ -210,6 +210,9 @@ async def mavsdk_drone(sysid: int):
         yield drone
 
 
+TAKEOFF_NEAR = 0.8  # of the takeoff altitude: a Cobot seen this high has climbed (it starts on the ground)
+
+
 def mode_is(sysid: int, state):
     """A HEARTBEAT predicate: system `sysid` flies navigation state `state`."""
     word = px4_custom_mode(*state.px4_mode)
@@ -274,11 +277,17 @@ class Gcs:
                             lambda m: m.command == command, timeout)
 
     def take_off(self) -> None:
-        """Arm, NAV_TAKEOFF (to MIS_TAKEOFF_ALT), and wait until the Cobot holds there."""
+        """Arm, NAV_TAKEOFF (to the default MIS_TAKEOFF_ALT), and wait until the Cobot holds
+        there: loitering once it has climbed near that height. Not by waiting for AUTO_TAKEOFF:
+        a climb can end within one heartbeat period, and a NAV_TAKEOFF resent because its answer
+        was lost finds the Cobot up already (AUTO_TAKEOFF for a few milliseconds)."""
+        from fsw.cobot.params import ALL
         from fsw.cobot.topics import NavState
+        from fsw.core.params import ParamStore
+        near_mm = TAKEOFF_NEAR * ParamStore(ALL)["MIS_TAKEOFF_ALT"] * 1000
         assert self.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == mav.MAV_RESULT_ACCEPTED
         assert self.command(mav.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7).result == mav.MAV_RESULT_ACCEPTED
-        self.wait("HEARTBEAT", 30, mode_is(self.sysid, NavState.AUTO_TAKEOFF))
+        self.wait("GLOBAL_POSITION_INT", 60, lambda m: m.get_srcSystem() == self.sysid and m.relative_alt >= near_mm)
         self.wait("HEARTBEAT", 60, mode_is(self.sysid, NavState.AUTO_LOITER))
 
     def land(self) -> None:
