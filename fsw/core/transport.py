@@ -126,20 +126,17 @@ class Inbox:
 
 
 class Latest:
-    """The newest payload on a key, a one-slot mailbox: a reader that falls behind skips to the
-    newest instead of queueing. Sets `wake`, if given, on every arrival."""
+    """The newest payload on a key, a one-slot mailbox read once per step: a reader that falls
+    behind skips to the newest instead of queueing."""
 
-    def __init__(self, wake: Wake | None = None) -> None:
+    def __init__(self) -> None:
         self._slot: deque[bytes] = deque(maxlen=1)
-        self._wake = wake
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         self.put(sample.payload.to_bytes())
 
     def put(self, payload: bytes) -> None:
         self._slot.append(payload)
-        if self._wake is not None:
-            self._wake.set()
 
     def take(self) -> bytes | None:
         """The newest payload not taken yet, None when there is none (most calls: every radio node
@@ -229,11 +226,10 @@ class Transport:
             self._declared.append(self.session.declare_subscriber(key, inbox._on_sample, allowed_origin=origin))
         return inbox
 
-    def latest(self, key: str, wake: Wake | None = None, into: Latest | None = None, *,
-               remote_only: bool = False) -> Latest:
+    def latest(self, key: str, into: Latest | None = None, *, remote_only: bool = False) -> Latest:
         """A `Latest` mailbox (a new one, or `into`) of the samples on `key`, this session's own
         included unless `remote_only`."""
-        latest = into if into is not None else Latest(wake)
+        latest = into if into is not None else Latest()
         origin = zenoh.Locality.REMOTE if remote_only else zenoh.Locality.ANY
         self._declared.append(self.session.declare_subscriber(key, latest._on_sample, allowed_origin=origin))
         return latest

@@ -1,7 +1,7 @@
 """The Zenoh transport through a real router: an inbox keeps what other sessions put on its keys,
 each publisher's samples in order (Zenoh orders per publisher, not across keys), and never the
-session's own puts; unicast radio keys reach only their next hop; the lockstep session's mailbox
-keeps the newest step and lets go of its reader when interrupted."""
+session's own puts; unicast radio keys reach only their next hop; a lockstep mailbox keeps the
+newest step and lets go of its reader when interrupted, as a stepping node's SIGTERM does."""
 
 import asyncio
 import contextlib

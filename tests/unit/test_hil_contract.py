@@ -180,4 +180,3 @@ def test_cut_sensor_batch_is_refused(cut):
 def test_overrunning_sensor_batch_is_refused():
     with pytest.raises(BatchError, match="claims 500 bytes"):
         decode_batch(bytes([7, 0xF4, 0x01]) + b"z" * 10)
-
