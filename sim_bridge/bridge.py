@@ -43,14 +43,22 @@ CLOCK_DIVIDER = 5  # sim/clock at SIM_RATE / 5
 SPAWN_SPACING_M = 2.0
 SPAWN_COLUMNS = 8
 SPAWN_NORTH_M = 5.0
+SPAWN_ROWS_PER_SIDE = 8  # 5..19 m from the Home-base: inside the default pad's flat square (21 m half side)
 START_TIMEOUT_S = 60.0  # wall seconds to wait for the awaited Cobots (`--await-cobots`) before starting without them
 
 
 def spawn_point(sysid: int) -> tuple[float, float]:
-    """(east, north) of a Cobot's spawn: rows of 8, 2 m apart, 5 m north of the Home-base."""
+    """(east, north) of a Cobot's spawn: rows of 8, 2 m apart; 8 rows northward from 5 m north of
+    the Home-base (Cobots 1-64), the next 8 southward from 5 m south of it (65-128), both on the
+    pad, then northward again beyond the first. A Cobot resting on the pad's box costs pybullet
+    about half what one on the hills' heightfield does (100 Cobots: 9.3 -> 6.1 us a step each)."""
     i = sysid - 1
     col, row = i % SPAWN_COLUMNS, i // SPAWN_COLUMNS
-    return (col - (SPAWN_COLUMNS - 1) / 2) * SPAWN_SPACING_M, SPAWN_NORTH_M + row * SPAWN_SPACING_M
+    east = (col - (SPAWN_COLUMNS - 1) / 2) * SPAWN_SPACING_M
+    if SPAWN_ROWS_PER_SIDE <= row < 2 * SPAWN_ROWS_PER_SIDE:
+        return east, -(SPAWN_NORTH_M + (row - SPAWN_ROWS_PER_SIDE) * SPAWN_SPACING_M)
+    beyond = row - SPAWN_ROWS_PER_SIDE if row >= 2 * SPAWN_ROWS_PER_SIDE else row
+    return east, SPAWN_NORTH_M + beyond * SPAWN_SPACING_M
 
 
 class SimBridge:

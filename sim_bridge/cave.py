@@ -9,7 +9,7 @@ roof, floor and the closed far end are `wall` thick, so the entrance is the only
 Default layout (sim_bridge/params.py, CAVE): entrance at 70 E, -60 N, heading 270 (west), 180 m
 long, 5 m wide, 3.5 m high: the interior spans 70..-110 E, -62.5..-57.5 N, and with its walls the
 tube covers 70..-111 E, -63.5..-56.5 N, 56.5 m from the Home-base at its nearest, clear of the
-30 m pad and of the spawn rows (north of +5 N), inside the default 256 m terrain grid. The
+30 m pad and of the spawn rows (5..19 N, then -5..-19 N), inside the default 256 m terrain grid. The
 Home-base stands beside the tube, 60 m north of its axis and 70 m along it, so the north wall
 hides every point of the interior from it; only about 4 m or more in front of the entrance can
 a radio see both the Home-base and into the tube.
