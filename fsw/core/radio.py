@@ -138,6 +138,26 @@ def decode_beacon(payload: bytes) -> Beacon:
     return Beacon(ratios, frozenset(payload[end + 1:]))
 
 
+class BeaconCache:
+    """Beacons decoded once for all the radio nodes of one process: each node in range takes the
+    same packet, so one decode serves them all (where 100 nodes hear each other, every beacon was
+    decoded 100 times). The payload is the key: a bytes object keeps its hash. A Beacon is never
+    changed once decoded; a payload that is no beacon is not kept, so each node counts it."""
+
+    def __init__(self, capacity: int = 1024):
+        self.capacity = capacity
+        self._beacons: dict[bytes, Beacon] = {}
+
+    def decode(self, payload: bytes) -> Beacon:
+        beacon = self._beacons.get(payload)
+        if beacon is None:
+            beacon = decode_beacon(payload)
+            if len(self._beacons) >= self.capacity:
+                self._beacons.clear()
+            self._beacons[payload] = beacon
+        return beacon
+
+
 # --- the propagation table -------------------------------------------------------------------------
 
 NOMINAL_BANDWIDTH = 2_200_000  # bit/s of the channel: SIM_RADIO_BW, which the report's mesh experiment fixes (DESIGN.md section 6)
@@ -339,6 +359,9 @@ class RadioTx:
         self._heard: dict[int, int] = {}  # transmitter in range -> when last heard
         self._counted_at = -1  # when the contenders were last counted
         self._counted = 0
+        self._share_at = -1  # when `_below_share` was worked out, with `_share_contenders` contenders
+        self._share_contenders = 0
+        self._below_share = False
         self.dropped = 0
 
     def enqueue(self, packet: bytes, now: int, control: bool = False) -> bool:
@@ -367,7 +390,13 @@ class RadioTx:
         self._free_at = max(self._free_at, now - airtime_usec) + airtime_usec
 
     def _below_fair_share(self, now: int) -> bool:
-        return self._own.rate(now) / 1e6 < 1.0 / (1 + self._contenders(now))
+        """Worked out once per simulation time and count of contenders (a backlogged radio asks at
+        every transmission it hears; its own airtime changes only when it sends, in `due`)."""
+        contenders = self._contenders(now)
+        if now != self._share_at or contenders != self._share_contenders:
+            self._share_at, self._share_contenders = now, contenders
+            self._below_share = self._own.rate(now) / 1e6 < 1.0 / (1 + contenders)
+        return self._below_share
 
     def _contenders(self, now: int) -> int:
         """Transmitters heard within the window, counted once per simulation time (a step brings
@@ -394,6 +423,7 @@ class RadioTx:
                 break
             self._free_at = end
             self._own.add(now, airtime)
+            self._share_at = -1
             packet = queue.popleft()
             self._bytes[i] -= len(packet)
             out.append(packet)
@@ -533,6 +563,9 @@ class RadioRx:
         self._pending: list[tuple[float, int, Packet]] = []  # heap by due time, then arrival order
         self._order = itertools.count()
         self._airtime_key: tuple[int, bool, int] | None = None  # the link table and faults it holds for
+        self._checked_at = -1  # the time, table version and faults version `_airtime_key` was last checked at
+        self._checked_links = -1
+        self._checked_faults = -1
         self._usec_per_byte: dict[int, float] = {}  # transmitter -> airtime of a byte from it here
 
     def receive(self, data: bytes, now: int, links: LinkTable, faults: LinkFaults) -> list[Delivery]:
@@ -550,14 +583,16 @@ class RadioRx:
         this node, occupied the air all the same); 0 from a transmitter out of range or cut off by
         a partition or blackout (they do not share the air). Every node hears every transmission
         in range, so the time per byte from each transmitter is kept until the link table or the
-        faults change."""
+        faults change (looked at once per simulation time unless either is replaced meanwhile)."""
         tx = packet.tx
         if tx == self.node:
             return 0.0
-        key = link_state(links, faults, now)
-        if key != self._airtime_key:
-            self._airtime_key = key
-            self._usec_per_byte.clear()
+        if now != self._checked_at or links.version != self._checked_links or faults.version != self._checked_faults:
+            key = link_state(links, faults, now)
+            self._checked_at, self._checked_links, self._checked_faults = now, links.version, faults.version
+            if key != self._airtime_key:
+                self._airtime_key = key
+                self._usec_per_byte.clear()
         per_byte = self._usec_per_byte.get(tx)
         if per_byte is None:
             per_byte = self._usec_per_byte[tx] = self._link_usec_per_byte(tx, now, links, faults)
@@ -880,8 +915,10 @@ class MeshNode:
 
     def __init__(self, node: int, seed: int, links: LinkTable, faults: LinkFaults, *,
                  queue_limit_bytes: int = DEFAULT_QUEUE_BYTES, beacon_period_usec: int = BEACON_PERIOD_US,
-                 max_hops: int = MAX_HOPS, base_latency_usec: float = BASE_LATENCY_US):
+                 max_hops: int = MAX_HOPS, base_latency_usec: float = BASE_LATENCY_US,
+                 beacons: BeaconCache | None = None):
         self.node = node
+        self.beacons = beacons if beacons is not None else BeaconCache()  # its process's air's, when it has one
         self.links = links
         self.faults = faults
         self.book = LinkStatsBook()
@@ -1010,7 +1047,7 @@ class MeshNode:
         if not self._first(p, now):
             return
         try:
-            beacon = decode_beacon(p.payload)
+            beacon = self.beacons.decode(p.payload)
         except RadioError:
             self.counters.bad_beacons += 1
             return

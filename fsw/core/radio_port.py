@@ -22,7 +22,8 @@ from fsw.core.faults import FaultError, FaultTable, decode_table
 from fsw.core.keys import Keys
 from fsw.core.mavlink import Codec, DatagramParser, mav, split_frames
 from fsw.core.radio import (
-    BROADCAST, RADIO_LINK, Link, LinkFaults, LinkStats, LinkTable, MeshNode, Packet, decode_packet, decode_packets, encode_link_stats,
+    BROADCAST, RADIO_LINK, BeaconCache, Link, LinkFaults, LinkStats, LinkTable, MeshNode, Packet, decode_packet, decode_packets,
+    encode_link_stats,
 )
 from fsw.core.transport import Inbox, Latest, Publisher, Transport
 
@@ -46,6 +47,7 @@ class Air:
         self._publisher: Publisher | None = None
         self._outgoing: list[bytes] = []  # transmitted since the last flush, for other processes
         self._faults_parser = DatagramParser()
+        self.beacons = BeaconCache()  # decoded once for all its nodes
         self.malformed = 0  # packets from other processes that are not mesh packets
         self.bad_fault_tables = 0
 
@@ -138,7 +140,7 @@ class RadioPort:
         self.links = LinkTable()
         self.faults = LinkFaults()
         self.fault_table = FaultTable()
-        self.mesh = MeshNode(node_id, seed, self.links, self.faults)
+        self.mesh = MeshNode(node_id, seed, self.links, self.faults, beacons=air.beacons)
         self.heard: list[Packet] = []  # transmissions that reached this node (decoded), filled by the air
         self.link_table = Latest()  # its share of the propagation table, as the simulator last put it
         self._air = air

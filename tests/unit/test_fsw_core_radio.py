@@ -12,7 +12,7 @@ from fsw.core.faults import (
 )
 from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.radio import (
-    BEACON, BROADCAST, CONTENTION_WINDOW_US, DATA, LINK_TIMEOUT_US, Beacon, HEADER, LinkStats, MAGIC, NOMINAL_BANDWIDTH, LinkFaults, LinkStateDb, LinkTable, MeshNode,
+    BEACON, BROADCAST, CONTENTION_WINDOW_US, DATA, LINK_TIMEOUT_US, Beacon, BeaconCache, HEADER, LinkStats, MAGIC, NOMINAL_BANDWIDTH, LinkFaults, LinkStateDb, LinkTable, MeshNode,
     NeighbourTable, Packet, RadioError, RadioRx, RadioTx, Router, SeenSet, channel_rate, decode_beacon, decode_packet,
     decode_packets, encode_beacon, encode_link_stats, encode_packet, flip_bits, next_hop_of, select_relays,
 )
@@ -128,6 +128,22 @@ def test_beacon_round_trip():
 def test_malformed_beacons(payload):
     with pytest.raises(RadioError):
         decode_beacon(payload)
+    cache = BeaconCache()
+    for _ in range(2):  # not kept: every node that takes it counts it
+        with pytest.raises(RadioError):
+            cache.decode(payload)
+
+
+def test_a_beacon_is_decoded_once_for_every_node_of_a_process():
+    cache = BeaconCache(capacity=2)
+    payload = encode_beacon({3: 1.0, 1: 0.5}, relays=[3])
+    first = cache.decode(payload)
+    assert first == decode_beacon(payload)
+    assert cache.decode(bytes(payload)) is first  # the same bytes, from another copy of the packet
+    other, third = encode_beacon({2: 1.0}), encode_beacon({4: 1.0})
+    assert cache.decode(other) == decode_beacon(other)
+    assert cache.decode(third) == decode_beacon(third)  # full: what it held is forgotten
+    assert cache.decode(payload) is not first and cache.decode(payload) == first
 
 
 # --- link table ------------------------------------------------------------------------------------
@@ -876,6 +892,27 @@ def test_a_radio_defers_to_what_it_hears_unless_below_its_fair_share():
     for k in range(20):  # 7 takes the air for 200 ms; this radio has sent nothing yet
         busy.defer(10_000 * k, 7, 10_000)
     assert len(busy.due(20_000, SLOW)) == 1  # below half: it takes its turn
+
+
+def test_a_new_contender_in_the_same_step_can_end_a_radios_turn():
+    tx = RadioTx(10_000)
+    for _ in range(6):
+        tx.enqueue(bytes(250), 0)
+    assert len(tx.due(100_000, SLOW)) == 5  # 100 of the last 250 ms on the air: 0.4 of it
+    tx.defer(100_000, 7, 10_000)  # one contender, a share of 1/2: below it, its turn
+    tx.defer(100_000, 8, 10_000)  # two, 1/3: above it, it waits for 8's 10 ms
+    assert tx.due(125_000, SLOW) == [] and len(tx.due(130_000, SLOW)) == 1
+
+
+def test_what_a_radio_sends_counts_against_its_share_in_the_same_step():
+    tx = RadioTx(10_000)
+    for _ in range(8):
+        tx.enqueue(bytes(250), 0)
+    assert len(tx.due(100_000, SLOW)) == 5
+    tx.defer(140_000, 7, 10_000)  # 0.4 of the air against a share of 1/2: its turn
+    assert len(tx.due(140_000, SLOW)) == 2  # now 0.56
+    tx.defer(140_000, 7, 10_000)  # above its share: it waits
+    assert tx.due(165_000, SLOW) == [] and len(tx.due(170_000, SLOW)) == 1
 
 
 def test_airtime_follows_the_link_table_and_the_faults():
