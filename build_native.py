@@ -53,6 +53,8 @@ MODULES = [
     "fsw/core/log_context.py",
     "fsw/cobot/node.py",
     "fsw/cobot/host.py",
+    "fsw/cobot/failsafe.py",
+    "fsw/cobot/navigator.py",
 ]
 PACKAGES = ("fsw", "hil", "sim_bridge")  # where the compiled modules live (no other extensions there)
 GROUP = "fsw.native"  # the shared library of the group: fsw/native__mypyc.*.so

@@ -219,14 +219,14 @@ class Failsafe:
 
     def _check_conditions(self, now: int, flags: Flags, intended: NavState) -> None:
         p = self.p
-        rcl_ignored = _excepted(intended, p["COM_RCL_EXCEPT"]) or self._manual_lost_at_arming
+        rcl_ignored = _excepted(intended, int(p["COM_RCL_EXCEPT"])) or self._manual_lost_at_arming
         if not rcl_ignored:
-            self._edge("manual control lost", flags.manual_control_lost, LINK_LOSS_OPTIONS[p["NAV_RCL_ACT"]])
-        dll_ignored = _excepted(intended, p["COM_DLL_EXCEPT"]) or intended is NavState.AUTO_LAND
+            self._edge("manual control lost", flags.manual_control_lost, LINK_LOSS_OPTIONS[int(p["NAV_RCL_ACT"])])
+        dll_ignored = _excepted(intended, int(p["COM_DLL_EXCEPT"])) or intended is NavState.AUTO_LAND
         if not dll_ignored:
-            self._edge("data link lost", flags.gcs_connection_lost, LINK_LOSS_OPTIONS[p["NAV_DLL_ACT"]])
-        self._edge("geofence breached", flags.geofence_breached, GEOFENCE_OPTIONS[p["GF_ACTION"]])
-        self._edge("motor failure", flags.fd_motor_failure, MOTOR_FAILURE_OPTIONS[p["COM_ACT_FAIL_ACT"]])
+            self._edge("data link lost", flags.gcs_connection_lost, LINK_LOSS_OPTIONS[int(p["NAV_DLL_ACT"])])
+        self._edge("geofence breached", flags.geofence_breached, GEOFENCE_OPTIONS[int(p["GF_ACTION"])])
+        self._edge("motor failure", flags.fd_motor_failure, MOTOR_FAILURE_OPTIONS[int(p["COM_ACT_FAIL_ACT"])])
         spoolup = now < self._armed_at + p["COM_SPOOLUP_TIME"] * 1e6 + 3e6
         if spoolup:
             critical = Option(Action.DISARM, takeover=False)
@@ -236,7 +236,7 @@ class Failsafe:
             critical = Option(Action.WARN)
         self._edge("attitude failure", flags.fd_critical_failure, critical)
         # A battery already low at arming only warns until it gets worse (COM_ARM_BAT_MIN logic).
-        act = p["COM_LOW_BAT_ACT"] if flags.battery_warning > self._battery_at_arming else 0
+        act = int(p["COM_LOW_BAT_ACT"]) if flags.battery_warning > self._battery_at_arming else 0
         for level in (2, 3, 4):
             self._edge(BATTERY_WARNING_TEXT[level], flags.battery_warning == level, BATTERY_OPTIONS[(level, act)])
 
@@ -257,7 +257,7 @@ class Failsafe:
         """PX4 checkModeFallback: level-triggered replacement of a mode that cannot run."""
         action, state = Action.NONE, intended
         if flags.offboard_signal_lost and intended is NavState.OFFBOARD:
-            action = OFFBOARD_LOSS_ACTIONS[self.p["COM_OBL_RC_ACT"]]
+            action = OFFBOARD_LOSS_ACTIONS[int(self.p["COM_OBL_RC_ACT"])]
             if action is Action.DISARM:
                 return action, intended
             state = ACTION_STATES.get(action, intended)
@@ -266,7 +266,7 @@ class Failsafe:
         if state is NavState.ALTCTL and not can_run(state):
             action, state = Action.FALLBACK_STAB, NavState.STABILIZED
         if flags.manual_control_lost and action in MANUAL_FALLBACKS:
-            action = LINK_LOSS_OPTIONS[self.p["NAV_RCL_ACT"]].action
+            action = LINK_LOSS_OPTIONS[int(self.p["NAV_RCL_ACT"])].action
             action = action if action > Action.WARN else Action.HOLD
             state = ACTION_STATES.get(action, state)
         if not can_run(state) and action < Action.RTL:

@@ -69,7 +69,8 @@ class Navigator:
         self.yaw = state.yaw
         if mode is NavState.AUTO_LOITER:
             # brake: the hold point is where the ramp comes to rest
-            self.goal_xy = _stopping_point((x, y), (state.vel[0], state.vel[1]), self.p["MPC_ACC_HOR"])
+            gx, gy = _stopping_point((x, y), (state.vel[0], state.vel[1]), self.p["MPC_ACC_HOR"])
+            self.goal_xy = (gx, gy)
             self.goal_z = _stopping_point((z,), (state.vel[2],), self.p["MPC_ACC_UP_MAX"])[0]
         elif mode is NavState.AUTO_TAKEOFF and home is not None:
             # PX4 Takeoff: a commanded altitude below home + MIS_TAKEOFF_ALT is raised to it
@@ -86,7 +87,7 @@ class Navigator:
             first = self.mission.active(home) if home is not None else None
             on_ground = home is not None and z > home.pos[2] - TAKEOFF_DONE_M
             self._mission_takeoff = on_ground and first is not None and first.command != mav.MAV_CMD_NAV_TAKEOFF
-            if self._mission_takeoff:
+            if self._mission_takeoff and home is not None:
                 self.goal_z = home.pos[2] - self.p["MIS_TAKEOFF_ALT"]
 
     def _start_rtl(self, z: float, home: Home | None) -> None:
