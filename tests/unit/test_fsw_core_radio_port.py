@@ -52,6 +52,17 @@ def test_neighbours_in_a_process_talk_through_the_mesh_layer():
     assert p[1].mesh.router.next_hop(2) == 2
 
 
+def test_the_nodes_of_a_process_share_one_beacon_decode():
+    air, p = ports(1, 2, 3)
+    assert p[1].mesh.beacons is p[2].mesh.beacons is p[3].mesh.beacons is air.beacons
+    with_links(p, entry(1, 2), entry(1, 3), entry(2, 3))
+    for k in range(300):  # a second of beacons: each node learns the others' link state
+        for port in p.values():
+            port.poll(k * STEP_US)
+    assert all(sorted(port.mesh.lsdb.reported(n)) == sorted({1, 2, 3} - {n})
+               for port in p.values() for n in p if n != port.node_id)
+
+
 def test_the_channel_applies_to_neighbours_in_a_process_too():
     """No entry in the propagation table, no hearing: a local neighbour is no exception."""
     air, p = ports(1, 2)
