@@ -24,7 +24,7 @@ from fsw.cobot.manual_control import sticks_from_manual_control
 from fsw.cobot.mission import MISSION, MissionStore
 from fsw.cobot.mission_protocol import MissionProtocol
 from fsw.cobot.offboard import OffboardError
-from fsw.cobot.telemetry import Telemetry
+from fsw.cobot.telemetry import Built, Telemetry
 from fsw.cobot.topics import NavState
 
 log = logging.getLogger("mavlink")
@@ -65,8 +65,11 @@ class MavlinkEndpoint:
         }
 
     # --- output -----------------------------------------------------------------------------
-    def send(self, msg: MAVLinkMessage | None) -> None:
-        if msg is not None:
+    def send(self, msg: Built) -> None:
+        """A message, or a frame packed already (the busiest telemetry streams)."""
+        if isinstance(msg, bytes):
+            self._send(msg)
+        elif msg is not None:
             self._send(self.codec.encode(msg))
 
     def statustext(self, severity: int, text: str) -> None:

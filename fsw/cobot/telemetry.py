@@ -7,9 +7,9 @@ them and REQUEST_MESSAGE sends one message once.
 from __future__ import annotations
 
 import math
-from typing import Callable
+from typing import Callable, Final
 
-from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, Codec, MAVLinkMessage, mav, px4_custom_mode
+from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, Codec, MAVLinkMessage, WireFormat, mav, px4_custom_mode
 from fsw.core.params import ParamStore
 from fsw.core.rotation import q_to_euler
 from fsw.cobot.commander import Answer, ArmingState
@@ -47,9 +47,24 @@ _CONTROL_BITS = (mav.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | mav.MAV_SYS_ST
                  | mav.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
 
 
+# The streams sent most often (34 of the 45 or so messages a Cobot streams a second) are packed
+# straight from their wire order: a message object costs 12.6 us to build and pack, the wire tuple
+# 2.4. The bytes are the dialect's (tests check).
+ATTITUDE: Final = WireFormat(mav.MAVLink_attitude_message).require_order(
+    "time_boot_ms", "roll", "pitch", "yaw", "rollspeed", "pitchspeed", "yawspeed")
+ATTITUDE_QUATERNION: Final = WireFormat(mav.MAVLink_attitude_quaternion_message).require_order(
+    "time_boot_ms", "q1", "q2", "q3", "q4", "rollspeed", "pitchspeed", "yawspeed", "repr_offset_q")
+GLOBAL_POSITION_INT: Final = WireFormat(mav.MAVLink_global_position_int_message).require_order(
+    "time_boot_ms", "lat", "lon", "alt", "relative_alt", "vx", "vy", "vz", "hdg")
+VFR_HUD: Final = WireFormat(mav.MAVLink_vfr_hud_message).require_order(
+    "airspeed", "groundspeed", "alt", "climb", "heading", "throttle")
+
+Built = MAVLinkMessage | bytes | None  # a message, a frame packed already, or nothing to send yet
+
+
 class Telemetry:
     def __init__(self, sysid: int, codec: Codec, fsw: FlightSoftware, params: ParamStore,
-                 send: Callable[[MAVLinkMessage | None], None]):
+                 send: Callable[[Built], None]):
         self.sysid = sysid
         self.codec = codec
         self.fsw = fsw
@@ -58,7 +73,8 @@ class Telemetry:
         self.defaults: dict[int, float] = dict(DEFAULT_STREAMS)  # what interval 0 restores
         self.intervals: dict[int, float] = dict(DEFAULT_STREAMS)
         self._next_due: dict[int, float] = {mid: 0.0 for mid in self.intervals}
-        self.builders: dict[int, Callable[[], MAVLinkMessage | None]] = {
+        self._earliest = 0.0  # when the first stream is due next (0: look)
+        self.builders: dict[int, Callable[[], Built]] = {
             mav.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
             mav.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
             mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._extended_sys_state,
@@ -75,22 +91,29 @@ class Telemetry:
             mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
         }
 
-    def add_builder(self, mid: int, builder: Callable[[], MAVLinkMessage | None], interval_s: float | None = None) -> None:
+    def add_builder(self, mid: int, builder: Callable[[], Built], interval_s: float | None = None) -> None:
         """A message another part of the endpoint builds (MISSION_CURRENT), optionally streamed."""
         self.builders[mid] = builder
         if interval_s is not None:
             self.defaults[mid] = interval_s
             self.intervals[mid] = interval_s
             self._next_due[mid] = 0.0
+            self._earliest = 0.0
 
     def run_streams(self, now_usec: int) -> None:
-        """Send every stream that is due at simulation time `now_usec`."""
+        """Send every stream that is due at simulation time `now_usec` (most steps none is)."""
         t = now_usec * 1e-6
+        if t < self._earliest:
+            return
+        earliest = math.inf
         for mid, due in self._next_due.items():
             if t >= due:
                 interval = self.intervals[mid]
-                self._next_due[mid] = t + interval if due == 0.0 or t - due > interval else due + interval
+                due = t + interval if due == 0.0 or t - due > interval else due + interval
+                self._next_due[mid] = due
                 self.send(self.builders[mid]())
+            earliest = min(earliest, due)
+        self._earliest = earliest
 
     def set_interval(self, p: tuple[float, ...]) -> Answer:
         if not math.isfinite(p[0]) or int(p[0]) not in self.builders or int(p[0]) == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
@@ -108,6 +131,7 @@ class Telemetry:
             self._next_due[mid] = 0.0
         else:
             return Answer(RESULT_DENIED, f"invalid interval {interval_us:g} us")
+        self._earliest = 0.0
         return Answer(RESULT_ACCEPTED)
 
     def request_message(self, message_id: float) -> Answer:
@@ -165,18 +189,21 @@ class Telemetry:
     def _extended_sys_state(self) -> MAVLinkMessage:
         return self.codec.mav.extended_sys_state_encode(mav.MAV_VTOL_STATE_UNDEFINED, int(self.fsw.landed_state.latest))
 
-    def _attitude(self) -> MAVLinkMessage | None:
+    def _attitude(self) -> bytes | None:
         s = self.fsw.state.latest
         if s is None:
             return None
         roll, pitch, yaw = q_to_euler(s.q)
-        return self.codec.mav.attitude_encode(s.time_usec // 1000, roll, pitch, yaw, *s.rates)
+        r = s.rates
+        return self.codec.wire_frame(ATTITUDE, ATTITUDE.struct.pack(s.time_usec // 1000, roll, pitch, yaw, r[0], r[1], r[2]))
 
-    def _attitude_quaternion(self) -> MAVLinkMessage | None:
+    def _attitude_quaternion(self) -> bytes | None:
         s = self.fsw.state.latest
         if s is None:
             return None
-        return self.codec.mav.attitude_quaternion_encode(s.time_usec // 1000, *s.q, *s.rates)
+        q, r = s.q, s.rates
+        return self.codec.wire_frame(ATTITUDE_QUATERNION, ATTITUDE_QUATERNION.struct.pack(
+            s.time_usec // 1000, q[0], q[1], q[2], q[3], r[0], r[1], r[2], 0.0, 0.0, 0.0, 0.0))
 
     def _relative_alt(self) -> float:
         s, home = self.fsw.state.latest, self.fsw.home.latest
@@ -209,15 +236,15 @@ class Telemetry:
             fsw.now // 1000, mav.MAV_FRAME_LOCAL_NED, mask, w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8],
             0.0 if math.isnan(sp.yaw) else sp.yaw, 0.0 if math.isnan(sp.yaw_rate) else sp.yaw_rate)
 
-    def _global_position(self) -> MAVLinkMessage | None:
+    def _global_position(self) -> bytes | None:
         s = self.fsw.state.latest
         if s is None or not s.valid:
             return None
         hdg = int(round(math.degrees(s.yaw) % 360 * 100))
-        vn, ve, vd = (max(-32768, min(32767, int(round(v * 100)))) for v in s.vel)
-        return self.codec.mav.global_position_int_encode(
+        v = s.vel
+        return self.codec.wire_frame(GLOBAL_POSITION_INT, GLOBAL_POSITION_INT.struct.pack(
             s.time_usec // 1000, int(round(s.lat * 1e7)), int(round(s.lon * 1e7)), int(round(s.alt * 1000)),
-            int(round(self._relative_alt() * 1000)), vn, ve, vd, hdg)
+            int(round(self._relative_alt() * 1000)), _centi_i16(v[0]), _centi_i16(v[1]), _centi_i16(v[2]), hdg))
 
     def _local_position(self) -> MAVLinkMessage | None:
         s = self.fsw.state.latest
@@ -251,13 +278,14 @@ class Telemetry:
         rel = self._relative_alt()
         return self.codec.mav.altitude_encode(s.time_usec, s.alt, s.alt, -s.pos[2], rel, rel, math.nan)
 
-    def _vfr_hud(self) -> MAVLinkMessage | None:
+    def _vfr_hud(self) -> bytes | None:
         s = self.fsw.state.latest
         if s is None:
             return None
         ground = math.hypot(s.vel[0], s.vel[1])
         throttle = int(round(min(max(self.fsw.thrust, 0.0), 1.0) * 100))
-        return self.codec.mav.vfr_hud_encode(ground, ground, int(round(math.degrees(s.yaw) % 360)), throttle, s.alt, -s.vel[2])
+        return self.codec.wire_frame(VFR_HUD, VFR_HUD.struct.pack(
+            ground, ground, s.alt, -s.vel[2], int(round(math.degrees(s.yaw) % 360)), throttle))
 
     def _autopilot_version(self) -> MAVLinkMessage:
         caps = (mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
@@ -269,3 +297,6 @@ class Telemetry:
             caps, FLIGHT_SW_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0x5353_0000 + self.sysid)
 
 
+def _centi_i16(v: float) -> int:
+    """A velocity in cm/s, as an int16 field holds it."""
+    return max(-32768, min(32767, int(round(v * 100))))

@@ -881,3 +881,38 @@ def test_mission_landing_item_stays_down_with_the_endpoint():
         assert not step_until(lambda: cl.altitude > 0.3, 2.0), "took off again after the mission's landing"
     finally:
         cl.close()
+
+
+PACKED_STREAMS = (mav.MAVLINK_MSG_ID_ATTITUDE, mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION,
+                  mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, mav.MAVLINK_MSG_ID_VFR_HUD)
+
+
+def test_the_streams_packed_from_wire_order_are_the_dialects_frames(flying):
+    """Each frame of the four busiest streams is what the dialect packs from its fields, and says
+    what the estimate says."""
+    msgs = flying.run(SPARE_FLYING_STEPS)
+    repack = Codec(SYSID, 1).mav
+    for mid in PACKED_STREAMS:
+        frames = of(msgs, mid)
+        assert frames, f"no message {mid} in half a second"
+        for msg in frames:
+            repack.seq = msg.get_seq()
+            assert msg.pack(repack) == msg.get_msgbuf()
+    s = flying.fsw.state.latest
+    att, attq, gpi, hud = (of(msgs, mid)[-1] for mid in PACKED_STREAMS)
+    assert att.yaw == pytest.approx(s.yaw, abs=0.05)
+    assert (attq.q1, attq.q2, attq.q3, attq.q4) == pytest.approx(s.q, abs=0.05)
+    assert gpi.relative_alt == pytest.approx((s.alt - flying.home.alt) * 1000, abs=100)
+    assert gpi.lat == pytest.approx(s.lat * 1e7, abs=100) and gpi.lon == pytest.approx(s.lon * 1e7, abs=100)
+    assert hud.alt == pytest.approx(s.alt, abs=0.1)
+    assert hud.throttle <= 1  # hovering on Titan takes under 1 % of full thrust (MPC_THR_HOVER)
+
+
+def test_streams_start_again_after_a_new_interval(ground):
+    """SET_MESSAGE_INTERVAL takes effect at once, even between two due times of the other streams."""
+    ground.run(5)
+    gpi = mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+    assert answer(ground.long(mav.MAV_CMD_SET_MESSAGE_INTERVAL, gpi, 20_000)).result == RESULT_ACCEPTED
+    assert len(of(ground.run(25), gpi)) >= 4  # 50 Hz over 0.1 s
+    assert answer(ground.long(mav.MAV_CMD_SET_MESSAGE_INTERVAL, gpi, -1)).result == RESULT_ACCEPTED
+    assert of(ground.run(250), gpi) == []
