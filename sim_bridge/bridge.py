@@ -55,10 +55,11 @@ def spawn_point(sysid: int) -> tuple[float, float]:
     i = sysid - 1
     col, row = i % SPAWN_COLUMNS, i // SPAWN_COLUMNS
     east = (col - (SPAWN_COLUMNS - 1) / 2) * SPAWN_SPACING_M
-    if SPAWN_ROWS_PER_SIDE <= row < 2 * SPAWN_ROWS_PER_SIDE:
+    if row < SPAWN_ROWS_PER_SIDE:  # north of the Home-base
+        return east, SPAWN_NORTH_M + row * SPAWN_SPACING_M
+    if row < 2 * SPAWN_ROWS_PER_SIDE:  # south of it
         return east, -(SPAWN_NORTH_M + (row - SPAWN_ROWS_PER_SIDE) * SPAWN_SPACING_M)
-    beyond = row - SPAWN_ROWS_PER_SIDE if row >= 2 * SPAWN_ROWS_PER_SIDE else row
-    return east, SPAWN_NORTH_M + beyond * SPAWN_SPACING_M
+    return east, SPAWN_NORTH_M + (row - SPAWN_ROWS_PER_SIDE) * SPAWN_SPACING_M  # north again, past the first rows
 
 
 class SimBridge:

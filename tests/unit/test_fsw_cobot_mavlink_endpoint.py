@@ -913,6 +913,7 @@ def test_streams_start_again_after_a_new_interval(ground):
     ground.run(5)
     gpi = mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
     assert answer(ground.long(mav.MAV_CMD_SET_MESSAGE_INTERVAL, gpi, 20_000)).result == RESULT_ACCEPTED
+    assert len(of(ground.run(1), gpi)) == 1  # at the next step, not when the other streams are due
     assert len(of(ground.run(25), gpi)) >= 4  # 50 Hz over 0.1 s
     assert answer(ground.long(mav.MAV_CMD_SET_MESSAGE_INTERVAL, gpi, -1)).result == RESULT_ACCEPTED
     assert of(ground.run(250), gpi) == []
