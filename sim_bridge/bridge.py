@@ -1,7 +1,8 @@
 """The simulator loop: lockstep HIL with every live Cobot, physics, clock, radio links and status.
 
-Step k: sense the vehicles at t_k, host by host, and publish to each host, as soon as its Cobots
-are sensed, one message of their HIL datagrams; while the hosts step, publish every
+Step k: sense the vehicles at t_k, host by host, and send each host on its lockstep link
+(`hil/link.py`), as soon as its Cobots are sensed, one message of their HIL datagrams; while the
+hosts step, publish every
 SIM_RADIO_PERIOD the propagation table of t_k on `sim/links` (each radio node's share on
 `sim/links/<node>`); apply each Cobot's motor commands as its answer to t_k arrives, until every
 barrier member (a Cobot, whichever host runs it) has answered (or the barrier's deadline passes,
@@ -9,8 +10,9 @@ dropping the silent ones with their motors cut); advance pybullet by dt. The sim
 that needs no answer is done while it would otherwise wait: the step's critical path is the
 sensing, the hosts' step, the last answers and pybullet. `speed` paces simulation time against
 wall time (0 = as fast as possible). Presence tokens `hosted/<host>/cobot-<sysid>` spawn vehicles
-and say which host steps them; a Cobot that appears is waited for at its next step (as PX4's
-simulators wait for its first actuator message), so no step passes before it can answer.
+and say which host steps them; a Cobot is in the lockstep while both its token and its host's
+link are up. One that enters is waited for at its next step (as PX4's simulators wait for its
+first actuator message), so no step passes before it can answer.
 Simulation time holds at 0 until the `await_cobots` that the launcher started are present (or
 START_TIMEOUT_S of wall time has passed): at --speed 0 a simulator stepping alone would otherwise
 run seconds of simulated time before its Cobots' hosts are up.
@@ -28,9 +30,10 @@ from fsw.core.mavlink import Codec, mav
 from fsw.core.node_status import encode_status
 from fsw.core.params import ParamStore
 from fsw.core.runtime import settle_heap
-from fsw.core.transport import Inbox, Publisher, Transport, Wake
+from fsw.core.transport import Inbox, Publisher, Transport, listen_host
 from hil.barrier import LockstepBarrier
 from hil.contract import actuator_answers, encode_batch, encode_step
+from hil.link import SimLinks
 from sim_bridge.airframe import Airframe
 from sim_bridge.radio_links import RadioLinks
 from sim_bridge.radio_model import RadioModel, encode_link_frames, node_shares
@@ -84,24 +87,23 @@ class SimBridge:
         self.links_period_usec = int(round(params["SIM_RADIO_PERIOD"] * 1e6))
         self.barrier = LockstepBarrier(params["SIM_LOCK_TMO"])
         self.vehicles: dict[int, SimVehicle] = {}
-        self.host_of: dict[int, str] = {}  # present Cobot -> the host that steps it
-        self.sensor_pubs: dict[str, Publisher] = {}  # by host
+        self.present: dict[int, str] = {}  # Cobot whose presence token is up -> its host
+        self.host_of: dict[int, str] = {}  # Cobot in the lockstep (present, its host linked) -> its host
+        self.links = SimLinks(self._on_actuator, self._on_link, (listen_host(transport.endpoint), 0))
         self._share_pubs: dict[int, Publisher] = {}  # sim/links/<node> by radio node
         self.codec = Codec(SIM_SYSID, 0)
         self.dropped = 0  # actuator frames refused: malformed, or for a Cobot the host does not step
         self.time_usec = 0
         self._applied: set[int] = set()  # vehicles whose motor commands for this step are applied
         self._next_links = 0
-        self._wake = Wake()  # set by every arrival in `_inbox` (Zenoh's threads)
-        self._presence = Inbox(keyed=True, wake=self._wake)
-        self._answers = Inbox(keyed=True, wake=self._wake)
+        self._presence = Inbox(keyed=True, wake=self.links.wake)
 
-    # --- what arrived (drained by the loop) ----------------------------------------------------
-    def _drain(self) -> None:
+    # --- what arrived ----------------------------------------------------------------------------
+    def _wait(self, timeout_s: float) -> None:
+        """Until a host's message or a presence change arrives (handled here) or `timeout_s` passes."""
+        self.links.wait(timeout_s)
         for key, alive in self._presence.drain():
             self._on_presence(key, alive)
-        for key, payload in self._answers.drain():
-            self._on_actuator(key, payload)
 
     def _on_presence(self, key: str, alive: bool) -> None:
         sysid = sysid_of_cobot_node(self.keys.node_of(key))
@@ -109,18 +111,37 @@ class SimBridge:
             return
         host = self.keys.host_of(key)
         if alive:
-            self.host_of[sysid] = host
-            if host not in self.sensor_pubs:
-                self.sensor_pubs[host] = self.transport.publisher(self.keys.hil_sensor(host), express=True)
-            if sysid not in self.vehicles:
-                self._spawn(sysid)
-            self.barrier.expect(sysid)
+            self.present[sysid] = host
             log.info("cobot %d present on %s", sysid, host)
-        elif self.host_of.get(sysid) == host:  # not a Cobot that has moved to another host since
-            del self.host_of[sysid]
-            self.barrier.remove(sysid)
-            self.vehicles[sysid].cut_motors()
-            log.warning("cobot %d vanished: removed from the barrier, motors cut", sysid)
+            if host in self.links.hosts:
+                self._enter(sysid, host)
+        elif self.present.get(sysid) == host:  # not a Cobot that has moved to another host since
+            del self.present[sysid]
+            self._leave(sysid, "vanished")
+
+    def _on_link(self, host: str, up: bool) -> None:
+        log.info("%s %s its lockstep link", host, "opened" if up else "lost")
+        for sysid, on in list(self.present.items()):
+            if on == host:
+                if up:
+                    self._enter(sysid, host)
+                else:
+                    self._leave(sysid, "lost its host's link")
+
+    def _enter(self, sysid: int, host: str) -> None:
+        """The Cobot enters the lockstep: waited for from the next step on."""
+        self.host_of[sysid] = host
+        if sysid not in self.vehicles:
+            self._spawn(sysid)
+        self.barrier.expect(sysid)
+
+    def _leave(self, sysid: int, why: str) -> None:
+        if self.host_of.pop(sysid, None) is None:
+            log.info("cobot %d %s (out of the lockstep already)", sysid, why)
+            return
+        self.barrier.remove(sysid)
+        self.vehicles[sysid].cut_motors()
+        log.warning("cobot %d %s: removed from the barrier, motors cut", sysid, why)
 
     def _spawn(self, sysid: int) -> None:
         east, north = spawn_point(sysid)
@@ -129,9 +150,8 @@ class SimBridge:
         self.vehicles[sysid] = SimVehicle(sysid, self.world, self.airframe, self.p, self.origin, (east, north, z), soc)
         log.info("spawned cobot %d at E %.1f N %.1f (battery %.0f %%)", sysid, east, north, soc * 100)
 
-    def _on_actuator(self, key: str, payload: bytes) -> None:
+    def _on_actuator(self, host: str, payload: bytes) -> None:
         """One host's answers: a HIL_ACTUATOR_CONTROLS frame per Cobot it steps."""
-        host = self.keys.host_of(key)
         answers, dropped = actuator_answers(payload)
         self.dropped += dropped
         for sysid, time_usec, controls, armed in answers:
@@ -152,7 +172,7 @@ class SimBridge:
     # --- the loop ----------------------------------------------------------------------------
     def run(self, stop: threading.Event) -> int:
         t = self.transport
-        t.inbox(self.keys.hil_actuator("*"), into=self._answers)
+        t.offer(self.keys.sim_lockstep, str(self.links.port).encode())
         t.presence_inbox(self.keys.hosted("*", "cobot-$*"), self._presence)
         t.declare_presence(self.keys.alive(SIM_NODE))
         clock = t.publisher(self.keys.clock)
@@ -189,6 +209,7 @@ class SimBridge:
                     elif ahead < -0.5:  # far behind: do not sprint to catch up, re-anchor
                         pace_wall, pace_sim = now, self.time_usec * 1e-6
         finally:
+            self.links.close()
             self.world.close()
         return 0
 
@@ -204,19 +225,18 @@ class SimBridge:
                             len(self.host_of), self.await_cobots, START_TIMEOUT_S)
                 return
             status.put(self._status_frame())
-            self._wake.wait(min(1.0, deadline - now))
-            self._drain()
+            self._wait(min(1.0, deadline - now))
 
     def _lockstep(self, links: Publisher) -> None:
         """Publish step k to each host as soon as its Cobots are sensed, publish the propagation
         table when due, then wait until every member answered or the deadline."""
         self._applied.clear()
-        self._drain()
+        self._wait(0.0)
         by_host: dict[str, list[int]] = {}
         for sysid, host in self.host_of.items():
             by_host.setdefault(host, []).append(sysid)
         for host, sysids in by_host.items():
-            self.sensor_pubs[host].put(encode_batch(
+            self.links.send(host, encode_batch(
                 (sysid, encode_step(self.codec, self.vehicles[sysid].sense(self.time_usec, self.dt))) for sysid in sysids))
         for sysid, vehicle in self.vehicles.items():
             if sysid not in self.host_of:
@@ -230,8 +250,7 @@ class SimBridge:
             remaining = barrier.deadline - time.monotonic()
             if remaining <= 0:
                 break
-            self._wake.wait(remaining)
-            self._drain()
+            self._wait(remaining)
         for sysid in barrier.expire(time.monotonic()):
             self.vehicles[sysid].cut_motors()
             log.warning("cobot %d silent for %.2f s: dropped from the barrier, motors cut", sysid, barrier.timeout_s)

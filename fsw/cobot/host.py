@@ -5,10 +5,10 @@ datagram, `hil.contract.decode_batch`), steps each Cobot, and answers with one m
 HIL_ACTUATOR_CONTROLS frames; then it runs the work the simulator need not wait for (radio,
 telemetry, logs). An exception in one Cobot stops that Cobot alone: it is closed, left out of
 every later step, and reported through `on_failure`; the others go on. `run_host` is the thin
-Zenoh wrapper: per Cobot a presence token `alive/cobot-K` (supervisors) and `hosted/<host>/cobot-K`
-(the simulator's lockstep roster), one subscription `hil/<host>/sensor` kept in a one-slot
-mailbox (a host that falls behind skips to the newest step), one publisher `hil/<host>/actuator`,
-and after each step one put of its Cobots' radio transmissions on `radio/<host>`.
+wrapper: the lockstep link to the simulator (`hil/link.py`, found through Zenoh and connected
+again if it breaks), and on Zenoh per Cobot a presence token `alive/cobot-K` (supervisors) and
+`hosted/<host>/cobot-K` (the simulator's lockstep roster), and after each step one put of its
+Cobots' radio transmissions on `radio/<host>`.
 """
 
 from __future__ import annotations
@@ -23,12 +23,16 @@ from fsw.core.params import ParamStore
 from fsw.core.radio_port import Air
 from fsw.core.log_context import logging_as
 from fsw.core.runtime import settle_heap
-from fsw.core.transport import Transport
+from fsw.core.transport import Transport, endpoint_host
 from fsw.cobot.node import CobotNode
 from fsw.cobot.params import ALL
 from hil.contract import BatchError, decode_batch
+from hil.link import HostLink
 
 log = logging.getLogger("host")
+
+ASK_TIMEOUT_S = 1.0  # for the simulator's answer to where its lockstep link listens
+LINK_RETRY_S = 0.5  # between attempts to reach a simulator that is not up (yet, or again)
 
 
 def cobot_params(sysid: int, run_dir: Path | None) -> ParamStore:
@@ -124,12 +128,39 @@ class CobotHost:
                 cobot.close()
 
 
+def connect_to_simulator(name: str, transport: Transport, keys: Keys, stop: threading.Event) -> HostLink | None:
+    """The lockstep link of host `name`: ask Zenoh for the simulator's port and connect to it on
+    the router's machine (where the simulator runs), again and again until it works; None once
+    `stop` is set."""
+    while not stop.is_set():
+        answer = transport.ask(keys.sim_lockstep, ASK_TIMEOUT_S)
+        if answer is not None:
+            try:
+                link = HostLink.connect((endpoint_host(transport.endpoint), int(answer)), name)
+                log.info("%s linked to the simulator (port %d)", name, int(answer))
+                return link
+            except (ValueError, OSError) as exc:
+                log.warning("%s cannot reach the simulator's lockstep link at port %r: %s", name, answer, exc)
+        stop.wait(LINK_RETRY_S)
+    return None
+
+
 def run_host(host: CobotHost, transport: Transport, keys: Keys, stop: threading.Event) -> int:
-    """Serve the host on Zenoh until `stop`; exit status 1 if every Cobot of it failed."""
+    """Serve the host until `stop`; exit status 1 if every Cobot of it failed."""
     t = transport
     host.air.open(t, keys)
-    sensors = t.lockstep_mailbox(keys.hil_sensor(host.name))  # before the simulator learns of the host
-    actuator = t.publisher(keys.hil_actuator(host.name), express=True)
+    held: list[HostLink] = []  # the link in use, for the interrupt to close
+
+    def interrupt() -> None:
+        if held:
+            held[0].close()
+
+    t.on_interrupt(interrupt)
+    link = connect_to_simulator(host.name, t, keys, stop)  # before the simulator learns of the Cobots
+    if link is None:
+        host.close()
+        return 0
+    held.append(link)
     status = {sysid: t.publisher(keys.status(cobot.node)) for sysid, cobot in host.cobots.items()}
     presence = {sysid: (t.declare_presence(keys.alive(cobot.node)), t.declare_presence(keys.hosted(host.name, cobot.node)))
                 for sysid, cobot in host.cobots.items()}
@@ -143,16 +174,25 @@ def run_host(host: CobotHost, transport: Transport, keys: Keys, stop: threading.
     settle_heap()
     try:
         while not stop.is_set() and host.cobots:
-            payload = sensors.take()
-            if payload is None:  # interrupted: the process is stopping
-                break
+            payload = held[0].take()
+            if payload is None:  # interrupted (the process is stopping), or the link broke
+                held[0].close()
+                if stop.is_set():
+                    break
+                log.warning("%s lost its lockstep link; connecting again", host.name)
+                link = connect_to_simulator(host.name, t, keys, stop)
+                if link is None:
+                    break
+                held[0] = link
+                continue
             answer = host.step(payload)
             if answer:
-                actuator.put(answer)
+                held[0].put(answer)
             for cobot, frames in host.after_step():
                 status[cobot.sysid].put(frames)
             host.air.flush()
     finally:
+        held[0].close()
         host.close()
     if not host.cobots:
         log.error("%s: every Cobot stopped (%s)", host.name, "; ".join(f"cobot-{k}: {why}" for k, why in host.failed.items()))

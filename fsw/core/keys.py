@@ -21,14 +21,6 @@ class Keys:
         """Presence of a Cobot `node` on the host process `host`: the simulator's lockstep roster."""
         return f"{self.root}/hosted/{host}/{node}"
 
-    def hil_sensor(self, host: str) -> str:
-        """One physics step for every Cobot of `host` (sim -> host)."""
-        return f"{self.root}/hil/{host}/sensor"
-
-    def hil_actuator(self, host: str) -> str:
-        """The actuator answers of every Cobot of `host` for one step (host -> sim)."""
-        return f"{self.root}/hil/{host}/actuator"
-
     def radio(self, process: str) -> str:
         """What the radio nodes of `process` (a host, the homebase) transmitted in one step."""
         return f"{self.root}/radio/{process}"
@@ -45,6 +37,11 @@ class Keys:
         """The radio propagation table the simulator publishes (SS_RADIO_LINK frames)."""
         return f"{self.root}/sim/links"
 
+    @property
+    def sim_lockstep(self) -> str:
+        """Queryable: the port of the simulator's lockstep link (`hil/link.py`)."""
+        return f"{self.root}/sim/lockstep"
+
     def sim_links_of(self, node: str) -> str:
         """One node's share of the propagation table: the entries that name it."""
         return f"{self.root}/sim/links/{node}"
@@ -58,7 +55,7 @@ class Keys:
         return key.rsplit("/", 1)[-1]
 
     def host_of(self, key: str) -> str:
-        """The host of a `hil/<host>/...` or `hosted/<host>/<node>` key."""
+        """The host of a `hosted/<host>/<node>` key."""
         return key.split("/")[-2]
 
 

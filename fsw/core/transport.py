@@ -4,14 +4,15 @@ Every process talks to the launcher's Zenoh router through one `Transport`. Zeno
 samples on its own threads; the callbacks here do nothing but hand the key and the bytes to the
 asyncio loop (`call_soon_threadsafe`), because one slow callback would delay every other
 subscriber of the session, or, for data the loop reads once per step anyway, append them to an
-`Inbox` without waking the loop (a process whose loop is the lockstep step waits on such an inbox
-with a `Wake` instead of an asyncio loop). Everything declared is remembered and undeclared by `close()`, which
-every process calls on every exit path: a session with live callback subscribers hangs at exit.
+`Inbox` without waking the loop (a process whose loop is the lockstep step has no asyncio loop:
+an inbox may call a wake-up of its own). Everything declared is remembered and undeclared by
+`close()`, which every process calls on every exit path: a session with live callback subscribers
+hangs at exit. The lockstep's own messages do not cross Zenoh (`hil/link.py`); Zenoh finds the
+link (`offer`, `ask`).
 """
 
 from __future__ import annotations
 
-import _thread
 import asyncio
 import json
 from collections import deque
@@ -25,6 +26,18 @@ Handler = Callable[[str, bytes], None]
 PresenceHandler = Callable[[str, bool], None]
 
 
+def endpoint_host(endpoint: str) -> str:
+    """The machine of a "tcp/HOST:PORT" endpoint, without the brackets of an IPv6 address."""
+    return endpoint.split("/", 1)[-1].rsplit(":", 1)[0].strip("[]")
+
+
+def listen_host(router_endpoint: str) -> str:
+    """Where a process that takes direct connections listens: on the loopback address when the
+    router is on it (nothing outside this machine can reach the swarm), else on every interface."""
+    host = endpoint_host(router_endpoint)
+    return host if host.startswith("127.") or host in ("localhost", "::1") else "0.0.0.0"
+
+
 def _config(mode: str, endpoint: str) -> zenoh.Config:
     config = zenoh.Config()
     config.insert_json5("mode", json.dumps(mode))
@@ -35,10 +48,10 @@ def _config(mode: str, endpoint: str) -> zenoh.Config:
     else:
         config.insert_json5("connect/endpoints", json.dumps([endpoint]))
         if mode == "peer":
-            # Peers learn each other from the router (gossip) and then talk directly: the lockstep's
-            # messages skip the router's hop (and the two process wake-ups it costs) each way.
-            host = endpoint.split("/", 1)[1].rsplit(":", 1)[0]
-            listen = host if host.startswith("127.") or host in ("localhost", "[::1]") else "0.0.0.0"
+            # Peers learn each other from the router (gossip) and then talk directly: the radio's
+            # batches between hosts skip the router's hop (and the two process wake-ups it costs).
+            listen = listen_host(endpoint)
+            listen = f"[{listen}]" if ":" in listen else listen
             config.insert_json5("listen/endpoints", json.dumps([f"tcp/{listen}:0"]))
         # A client that cannot reach the router must fail fast and say so, not wait forever.
         config.insert_json5("connect/timeout_ms", "5000")
@@ -71,40 +84,16 @@ class Presence:
         self._transport._undeclare(self._token)
 
 
-class Wake:
-    """A wake-up for the one thread that waits on Zenoh arrivals, set by any thread: a bare lock,
-    held while there is nothing to take, released by `set`. A `threading.Event` does the same
-    through a condition variable written in Python, on both sides of every wake-up: a round trip
-    between two processes (as the simulator and a host make one per step) took 180-190 us this
-    way against 210-235 with an Event, measured alternately."""
-
-    def __init__(self) -> None:
-        self._lock = _thread.allocate_lock()
-        self._lock.acquire()
-
-    def set(self) -> None:
-        try:
-            self._lock.release()
-        except RuntimeError:
-            pass  # set already, not taken yet
-
-    def wait(self, timeout: float) -> bool:
-        """True, taking the wake-up, once set since the last wait; False after `timeout` seconds."""
-        return self._lock.acquire(timeout=max(timeout, 0.0))
-
-
 class Inbox:
     """The samples of some subscriptions in arrival order, kept until their reader drains them:
     payloads, or with `keyed` (key, payload) pairs, or presence changes as (key, alive).
 
-    For traffic read once per step (the radio, the lockstep): storing a sample is all its arrival
-    needs, and waking an asyncio loop for each costs more than handling it. A reader that waits
-    for traffic passes `wake`, a `Wake` set on every arrival (a thread woken so answers in about
-    half the time an asyncio loop woken through its self-pipe takes: 0.52 against 1.2 ms for a
-    round trip through the router). A deque's append and popleft are
-    atomic, so the Zenoh threads and the reader need no lock."""
+    For traffic read once per step (the radio, the simulator's roster): storing a sample is all its
+    arrival needs, and waking an asyncio loop for each costs more than handling it. A reader that
+    waits for traffic passes `wake`, called (on Zenoh's thread) at every arrival. A deque's append
+    and popleft are atomic, so the Zenoh threads and the reader need no lock."""
 
-    def __init__(self, *, keyed: bool = False, wake: Wake | None = None) -> None:
+    def __init__(self, *, keyed: bool = False, wake: Callable[[], None] | None = None) -> None:
         self._items: deque = deque()
         self._keyed = keyed
         self._wake = wake
@@ -113,12 +102,12 @@ class Inbox:
         payload = sample.payload.to_bytes()
         self._items.append((str(sample.key_expr), payload) if self._keyed else payload)
         if self._wake is not None:
-            self._wake.set()
+            self._wake()
 
     def _on_presence(self, sample: zenoh.Sample) -> None:
         self._items.append((str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT))
         if self._wake is not None:
-            self._wake.set()
+            self._wake()
 
     def drain(self) -> list:
         items = self._items
@@ -146,22 +135,6 @@ class Latest:
         return slot.popleft() if slot else None
 
 
-class Mailbox:
-    """The newest payload on a key, for the one thread that blocks until it arrives (a host's
-    step): Zenoh's ring channel of one, filled on Zenoh's threads without a Python callback or the
-    GIL. A round trip between two processes each so took 151-174 us against 180-188 with a
-    `Wake` at each end (measured alternately). `take` returns None once the mailbox is closed."""
-
-    def __init__(self, subscriber: zenoh.Subscriber) -> None:
-        self._subscriber = subscriber
-
-    def take(self) -> bytes | None:
-        try:
-            return self._subscriber.handler.recv().payload.to_bytes()
-        except zenoh.ZError:  # undeclared: closed by `Transport.interrupt` or `close`
-            return None
-
-
 class Transport:
     """One Zenoh session of a process, bound to its asyncio loop."""
 
@@ -173,7 +146,7 @@ class Transport:
         self.peer = peer
         self._session: zenoh.Session | None = None
         self._declared: list = []
-        self._mailboxes: list[zenoh.Subscriber] = []
+        self._interrupts: list[Callable[[], None]] = []
         self._loop: asyncio.AbstractEventLoop | None = None
 
     def open(self, loop: asyncio.AbstractEventLoop | None = None) -> "Transport":
@@ -234,18 +207,35 @@ class Transport:
         self._declared.append(self.session.declare_subscriber(key, latest._on_sample, allowed_origin=origin))
         return latest
 
-    def lockstep_mailbox(self, key: str) -> Mailbox:
-        """A `Mailbox` of the lockstep's messages on `key`."""
-        subscriber = self.session.declare_subscriber(key, zenoh.handlers.RingChannel(1))
-        self._declared.append(subscriber)
-        self._mailboxes.append(subscriber)
-        return Mailbox(subscriber)
+    def offer(self, key: str, payload: bytes) -> None:
+        """Answer every query on `key` with `payload` (what a process tells whoever asks, such as
+        the simulator's lockstep port), until `close`."""
+
+        def on_query(query: zenoh.Query) -> None:
+            try:
+                query.reply(key, payload)
+            except zenoh.ZError:
+                pass  # the asker has gone
+
+        self._declared.append(self.session.declare_queryable(key, on_query))
+
+    def ask(self, key: str, timeout_s: float) -> bytes | None:
+        """The first answer to a query on `key`, None if nothing answered within `timeout_s`."""
+        for reply in self.session.get(key, timeout=timeout_s):
+            if reply.ok is not None:
+                return reply.ok.payload.to_bytes()
+        return None
+
+    def on_interrupt(self, release: Callable[[], None]) -> None:
+        """Have `interrupt` call `release`: it frees this process's stepping thread from where it
+        blocks (the lockstep link)."""
+        self._interrupts.append(release)
 
     def interrupt(self) -> None:
-        """Close every `Mailbox`, so that a thread blocked in one returns; for another thread (a
-        thread blocked there runs no Python code, signal handlers included)."""
-        for subscriber in self._mailboxes:
-            self._undeclare(subscriber)
+        """Free the stepping thread (see `on_interrupt`); for another thread (a thread blocked in a
+        socket read runs no Python signal handler until it returns)."""
+        for release in self._interrupts:
+            release()
 
     def presence_inbox(self, key: str, inbox: Inbox) -> Inbox:
         """Presence changes of the tokens matching `key` into `inbox` as (key, alive), those that

@@ -1,7 +1,8 @@
 """The Zenoh transport through a real router: an inbox keeps what other sessions put on its keys,
 each publisher's samples in order (Zenoh orders per publisher, not across keys), and never the
-session's own puts; unicast radio keys reach only their next hop; a lockstep mailbox keeps the
-newest step and lets go of its reader when interrupted, as a stepping node's SIGTERM does."""
+session's own puts; unicast radio keys reach only their next hop; what one session offers, another
+can ask for (as a host asks for the simulator's lockstep port); a stepping node blocked in its
+lockstep link stops on SIGTERM."""
 
 import asyncio
 import contextlib
@@ -9,7 +10,6 @@ import signal
 import socket
 import subprocess
 import sys
-import threading
 import time
 
 from fsw.core.keys import Keys
@@ -93,30 +93,16 @@ def test_a_remote_only_latest_value_leaves_out_the_sessions_own_puts():
     asyncio.run(run())
 
 
-def test_a_lockstep_mailbox_holds_the_newest_message_and_an_interrupt_frees_its_reader():
+def test_what_a_session_offers_another_can_ask_for():
     async def run():
         with two_sessions(asyncio.get_running_loop()) as (sim, host):
-            key = Keys("mailbox-test").hil_sensor("host-1")
-            mailbox = host.lockstep_mailbox(key)
-            step = sim.publisher(key, express=True)
-            got: list = []
-            reader = threading.Thread(target=lambda: got.append(mailbox.take()))
-            reader.start()
+            key = Keys("offer-test").sim_lockstep
+            assert host.ask(key, 0.2) is None  # nothing offers it yet
+            sim.offer(key, b"40123")
             deadline = time.monotonic() + DEADLINE_S
-            while reader.is_alive():  # until the subscription has reached the simulator's session
-                assert time.monotonic() < deadline, "no step reached the mailbox"
-                step.put(b"step 1")
-                reader.join(0.01)
-            assert got == [b"step 1"]
-            step.put(b"step 2")
-            step.put(b"step 3")
-            while (newest := mailbox.take()) != b"step 3":  # a reader that fell behind skips to the newest
-                assert newest in (b"step 1", b"step 2") and time.monotonic() < deadline
-            reader = threading.Thread(target=lambda: got.append(mailbox.take()))
-            reader.start()
-            host.interrupt()
-            reader.join(DEADLINE_S)
-            assert not reader.is_alive() and got[-1] is None
+            while (answer := host.ask(key, 1.0)) is None:  # until the queryable has reached the router
+                assert time.monotonic() < deadline, "the offer never answered"
+            assert answer == b"40123"
 
     asyncio.run(run())
 
@@ -125,22 +111,27 @@ STOPPING_NODE = """
 import signal, sys
 from fsw.core.runtime import run_stepping_node
 
+from hil.link import HostLink
+
 def main(transport, stop):
-    mailbox = transport.lockstep_mailbox("stop-test/hil/host-1/sensor")
+    link = HostLink.connect(("127.0.0.1", int(sys.argv[2])), "host-1")
+    transport.on_interrupt(link.close)
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})  # the signal must land on another thread
     print("blocked", flush=True)
-    print("took", mailbox.take(), stop.is_set(), flush=True)
+    print("took", link.take(), stop.is_set(), flush=True)
     return 0
 
 sys.exit(run_stepping_node(main, sys.argv[1]))
 """
 
 
-def test_a_stepping_node_blocked_in_its_mailbox_stops_on_sigterm():
+def test_a_stepping_node_blocked_in_its_lockstep_link_stops_on_sigterm():
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     router = Transport(endpoint, router=True).open()
+    simulator = socket.create_server(("127.0.0.1", 0))  # accepts, never sends a step
     try:
-        node = subprocess.Popen([sys.executable, "-c", STOPPING_NODE, endpoint], stdout=subprocess.PIPE, text=True)
+        node = subprocess.Popen([sys.executable, "-c", STOPPING_NODE, endpoint, str(simulator.getsockname()[1])],
+                                stdout=subprocess.PIPE, text=True)
         try:
             assert node.stdout.readline() == "blocked\n"
             node.send_signal(signal.SIGTERM)
@@ -150,4 +141,5 @@ def test_a_stepping_node_blocked_in_its_mailbox_stops_on_sigterm():
             node.kill()
             node.wait()
     finally:
+        simulator.close()
         router.close()

@@ -13,13 +13,12 @@ def test_default_swarm_layout():
     assert k.root == "ss/titan"
     assert k.alive("cobot-1") == "ss/titan/alive/cobot-1"
     assert k.hosted("host-1", "cobot-2") == "ss/titan/hosted/host-1/cobot-2"
-    assert k.hil_sensor("host-3") == "ss/titan/hil/host-3/sensor"
-    assert k.hil_actuator("*") == "ss/titan/hil/*/actuator"
     assert k.radio("homebase") == "ss/titan/radio/homebase"
     assert k.status("sim") == "ss/titan/status/sim"
     assert k.clock == "ss/titan/sim/clock"
     assert k.sim_links == "ss/titan/sim/links"
     assert k.sim_links_of("cobot-3") == "ss/titan/sim/links/cobot-3"
+    assert k.sim_lockstep == "ss/titan/sim/lockstep"
 
 
 def test_other_swarm():
@@ -38,8 +37,6 @@ def test_parsers_invert_builders():
     for sysid in (1, 7, 250):
         host = host_name([sysid, sysid + 3])
         assert host == f"host-{sysid}"
-        assert k.host_of(k.hil_sensor(host)) == host
-        assert k.host_of(k.hil_actuator(host)) == host
         node = cobot_node(sysid)
         assert k.host_of(k.hosted(host, node)) == host
         assert k.node_of(k.hosted(host, node)) == node

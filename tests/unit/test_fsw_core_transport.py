@@ -1,26 +1,21 @@
-"""The transport's wake-up of a thread that waits on Zenoh arrivals (the sim's lockstep loop)."""
+"""Where a process's direct connections go, from the router's endpoint (no Zenoh session needed)."""
 
-import threading
+import pytest
 
-from fsw.core.transport import Wake
-
-
-def test_a_wake_is_taken_once_however_often_it_was_set():
-    wake = Wake()
-    assert not wake.wait(0.0)
-    wake.set()
-    wake.set()
-    assert wake.wait(0.0)
-    assert not wake.wait(0.01)
+from fsw.core.transport import endpoint_host, listen_host
 
 
-def test_a_wake_set_by_another_thread_frees_its_waiter():
-    wake = Wake()
-    setter = threading.Timer(0.05, wake.set)
-    setter.start()
-    assert wake.wait(10.0)
-    setter.join()
+@pytest.mark.parametrize("endpoint, host", [
+    ("tcp/127.0.0.1:7447", "127.0.0.1"), ("tcp/10.0.0.1:7447", "10.0.0.1"), ("tcp/[::1]:7447", "::1"),
+    ("tcp/localhost:7447", "localhost"), ("tcp/titan-gw.example:7447", "titan-gw.example"),
+])
+def test_the_machine_of_an_endpoint(endpoint, host):
+    assert endpoint_host(endpoint) == host
 
 
-def test_a_deadline_already_past_does_not_block():
-    assert not Wake().wait(-1.0)
+@pytest.mark.parametrize("endpoint, listen", [
+    ("tcp/127.0.0.1:7447", "127.0.0.1"), ("tcp/127.0.0.2:7447", "127.0.0.2"), ("tcp/[::1]:7447", "::1"),
+    ("tcp/localhost:7447", "localhost"), ("tcp/10.0.0.1:7447", "0.0.0.0"), ("tcp/0.0.0.0:7447", "0.0.0.0"),
+])
+def test_direct_connections_stay_on_loopback_when_the_router_does(endpoint, listen):
+    assert listen_host(endpoint) == listen
