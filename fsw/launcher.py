@@ -40,8 +40,9 @@ MODE_NAMES = {(1, 0): "MANUAL", (2, 0): "ALTCTL", (3, 0): "POSCTL", (4, 1): "REA
 
 
 # Below this many Cobots a host of its own costs more than the core it adds: a lockstep step waits
-# for every host's answer, and each adds a wake-up and a Zenoh round trip (6 Cobots: 5.3-5.7x on
-# one host, 4.8-4.9x on two; 16 and 32 even; 48: 0.75-0.89x on one, 0.94-1.00x on two).
+# for every host's answer, and each adds processes that share the two cores (with the lockstep link,
+# alternating runs: 6 Cobots 7.0-7.1x on one host, 5.2-7.0x on two; 16: 3.3-3.4x on one, 2.6-2.7x on
+# two; 32: 1.75x on one, 2.25x on two; 48: 0.72-0.82x on one, 1.09-1.13x on two).
 COBOTS_PER_HOST_MIN = 16
 
 
