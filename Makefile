@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 COBOTS ?= 3
 
-.PHONY: install native run test unit integration bench dialect clean
+.PHONY: install native run lint test unit integration bench dialect clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -23,7 +23,12 @@ native: $(STAMP)
 run: native
 	$(VENV)/bin/shapeshifter launch --cobots $(COBOTS)
 
-test: native
+# The linter and the dependency rules of DESIGN.md section 8 (contracts in pyproject.toml).
+lint: $(STAMP)
+	$(PY) -m ruff check .
+	$(VENV)/bin/lint-imports
+
+test: native lint
 	$(PY) -m pytest -q tests
 
 unit: native

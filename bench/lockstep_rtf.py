@@ -28,7 +28,7 @@ from fsw.core.clock import SimClock
 from fsw.core.keys import Keys
 from fsw.core.mavlink import DatagramParser, mav
 from fsw.core.transport import Transport
-from fsw.homebase.gateway import GCS_REMOTE_PORT
+from fsw.core.ports import GCS_REMOTE_PORT
 
 RESEND_S = 2.0  # a command lost on the radio (or its answer) is sent again after this
 
@@ -103,8 +103,8 @@ def take_off(cobots: int, altitude: float, timeout_s: float) -> None:
                       lambda msg: msg.get_type() == "PARAM_VALUE" and msg.param_id == "MIS_TAKEOFF_ALT", timeout_s)
         for command, params in ((mav.MAV_CMD_COMPONENT_ARM_DISARM, [1.0] + [0.0] * 6),
                                 (mav.MAV_CMD_NAV_TAKEOFF, [float("nan")] * 7)):
-            _acknowledged(conn, cobots, lambda k: m.command_long_send(k, 1, command, 0, *params),
-                          lambda msg: msg.get_type() == "COMMAND_ACK" and msg.command == command, timeout_s)
+            _acknowledged(conn, cobots, lambda k, command=command, params=params: m.command_long_send(k, 1, command, 0, *params),
+                          lambda msg, command=command: msg.get_type() == "COMMAND_ACK" and msg.command == command, timeout_s)
         print(f"{cobots} Cobots taking off", file=sys.stderr, flush=True)
     finally:
         conn.close()

@@ -151,7 +151,7 @@ def _roles(air: Air, payload: bytes):
             t += dt
         clock[0] = t
 
-    def receiver(n, node=air.nodes[4], packet=frame(3, 4)):
+    def receiver(n, node, packet):
         t = clock[0]
         for _ in range(n):
             node.on_air(packet, t)
@@ -159,7 +159,7 @@ def _roles(air: Air, payload: bytes):
             t += dt
         clock[0] = t
 
-    def relay(n, node=air.nodes[2], packet=frame(1, 2)):
+    def relay(n, node, packet):
         t = clock[0]
         for _ in range(n):
             node.on_air(packet, t)
@@ -170,8 +170,8 @@ def _roles(air: Air, payload: bytes):
 
     return {
         "sender": sender,
-        "receiver": receiver,
-        "relay": relay,
+        "receiver": lambda n: receiver(n, air.nodes[4], frame(3, 4)),
+        "relay": lambda n: relay(n, air.nodes[2], frame(1, 2)),
         "overheard": lambda n: receiver(n, air.nodes[1], frame(2, 3)),  # 2 -> 3, heard by 1
         "out of range": lambda n: receiver(n, air.nodes[4], frame(1, 2)),  # 1 -> 2, heard by 4
     }

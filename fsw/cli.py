@@ -12,7 +12,7 @@ from pathlib import Path
 from fsw.core.cli_args import keys_from, name_value, non_negative_float, positive_float, sysid
 from fsw.core.keys import DEFAULT_SWARM, MAX_COBOT_ID
 from fsw.core.transport import DEFAULT_ENDPOINT
-from fsw.fault import add_parser as add_fault_parser, run as run_fault
+from ground.fault import add_parser as add_fault_parser, run as run_fault
 from fsw.launcher import COBOTS_PER_HOST_MIN
 
 
@@ -126,7 +126,7 @@ def _check_launch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
 
 def _demo(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """`shapeshifter demo`: MAVSDK and the flight code are imported only when it runs."""
-    from fsw.demo import run
+    from ground.demo import run
     from fsw.launcher import default_run_dir
 
     keys = keys_from(parser, args)
@@ -135,7 +135,7 @@ def _demo(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 
 def _plot(args: argparse.Namespace) -> int:
     """`shapeshifter plot`: exit status 1 when there is no log, or a log is unreadable or has no data."""
-    from fsw.plot import find_tlogs
+    from ground.plot import find_tlogs
 
     logs = find_tlogs(args.run_dir)
     if not logs:
@@ -149,7 +149,7 @@ def _plot(args: argparse.Namespace) -> int:
 def _plot_one(sysid: int, path: Path, out_dir: Path) -> bool:
     """Plot one Cobot's log and print the files written; False (with a message) if nothing was."""
     from fsw.core.tlog import TlogError, read_tlog
-    from fsw.plot import plot_cobot, split_log
+    from ground.plot import plot_cobot, split_log
 
     try:
         tlog = read_tlog(path)

@@ -287,3 +287,12 @@ def px4_mode_parts(custom_mode: int) -> tuple[int, int]:
     return (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
 
 
+# The (main, sub) modes of PX4's custom_mode (px4_custom_mode.h) that a Cobot flies, named as
+# QGroundControl shows them, in the order of PX4's navigation states.
+PX4_MODE_NAMES: dict[tuple[int, int], str] = {
+    (1, 0): "MANUAL", (2, 0): "ALTCTL", (3, 0): "POSCTL", (4, 1): "AUTO.READY", (4, 2): "AUTO.TAKEOFF",
+    (4, 3): "AUTO.LOITER", (4, 4): "AUTO.MISSION", (4, 5): "AUTO.RTL", (4, 6): "AUTO.LAND", (5, 0): "ACRO",
+    (6, 0): "OFFBOARD", (7, 0): "STABILIZED",
+}
+
+

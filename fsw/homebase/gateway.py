@@ -25,14 +25,10 @@ from typing import Callable, Container, Iterable
 
 from fsw.core.keys import HOMEBASE_SYSID
 from fsw.core.mavlink import DatagramParser, MAVLinkMessage, frame_target
+from fsw.core.ports import API_LOCAL_BASE, API_REMOTE_BASE, GCS_LOCAL_PORT, GCS_REMOTE_PORT
 from fsw.core.radio import BROADCAST
 
 log = logging.getLogger("gateway")
-
-API_LOCAL_BASE = 14580
-API_REMOTE_BASE = 14540
-GCS_LOCAL_PORT = 18570
-GCS_REMOTE_PORT = 14550
 
 
 class UdpLink(asyncio.DatagramProtocol):

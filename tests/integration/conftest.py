@@ -53,7 +53,7 @@ def swarm(tmp_path_factory, request):
             code = proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
             proc.kill()
-            raise AssertionError("launcher did not stop within 10 s of SIGTERM")
+            raise AssertionError("launcher did not stop within 10 s of SIGTERM") from None
         alive = [pid for pid in children if _alive(pid)]
         assert code == 0, out.read_text(errors="replace")[-3000:]
         assert not alive, f"orphan processes after shutdown: {alive}"

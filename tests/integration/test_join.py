@@ -59,7 +59,7 @@ def _stop(proc: subprocess.Popen) -> int:
         return proc.wait(timeout=15)
     except subprocess.TimeoutExpired:
         proc.kill()
-        raise AssertionError(f"{proc.args} did not stop within 15 s of SIGTERM")
+        raise AssertionError(f"{proc.args} did not stop within 15 s of SIGTERM") from None
 
 
 def test_a_second_machine_joins_and_mavsdk_on_the_first_flies_its_cobot(namespaces, tmp_path):

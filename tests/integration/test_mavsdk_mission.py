@@ -18,7 +18,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
 from fsw.core.tlog import read_tlog
-from fsw.demo import survey_plan
+from ground.demo import survey_plan
 from tests.integration.ground import first, mavsdk_drone
 
 pytestmark = pytest.mark.integration

@@ -68,7 +68,7 @@ def test_pure_thrust_equal_outputs(mixer, thrust):
 
 def test_positive_roll_raises_left_rotors(mixer, geometry):
     out = mixer.mix(0.5, 0.1, 0, 0)
-    for (x, y, _), t in zip(geometry, out):
+    for (_, y, _), t in zip(geometry, out):
         assert (t > 0.5) == (y < 0)
     assert sum(out) == pytest.approx(2.0)
 

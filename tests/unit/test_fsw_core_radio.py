@@ -881,7 +881,7 @@ def test_a_radio_defers_to_what_it_hears_unless_below_its_fair_share():
     tx.enqueue(bytes(250), 1_000_000)
     assert tx.due(1_000_000, SLOW) == [] and len(tx.due(1_020_000, SLOW)) == 1  # 20 ms of air
     hog = RadioTx(10_000)
-    for k in range(10):
+    for _ in range(10):
         hog.enqueue(bytes(250), 0)
     assert len(hog.due(200_000, SLOW)) == 10  # 200 of the last 250 ms on the air
     hog.enqueue(bytes(250), 200_000)

@@ -4,7 +4,7 @@ import re
 
 import pytest
 
-import fsw.fault
+import ground.fault
 from fsw.cli import main
 from fsw.core.faults import BLACKOUT, LOSS, Fault, FaultTable, decode_table, encode_table
 from fsw.core.keys import Keys
@@ -53,10 +53,10 @@ class FakeTransport:
 
 @pytest.fixture
 def fake(monkeypatch):
-    monkeypatch.setattr(fsw.fault, "Transport", FakeTransport)
-    monkeypatch.setattr(fsw.fault, "TABLE_WAIT_S", 0.05)
-    monkeypatch.setattr(fsw.fault, "CLOCK_WAIT_S", 0.05)
-    monkeypatch.setattr(fsw.fault, "PUT_SETTLE_S", 0.0)
+    monkeypatch.setattr(ground.fault, "Transport", FakeTransport)
+    monkeypatch.setattr(ground.fault, "TABLE_WAIT_S", 0.05)
+    monkeypatch.setattr(ground.fault, "CLOCK_WAIT_S", 0.05)
+    monkeypatch.setattr(ground.fault, "PUT_SETTLE_S", 0.0)
     FakeTransport.instances, FakeTransport.samples, FakeTransport.reachable, FakeTransport.spacing_s = [], {}, True, 0.001
     return FakeTransport
 

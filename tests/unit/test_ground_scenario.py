@@ -7,7 +7,7 @@ import types
 import pytest
 
 from fsw.core.faults import BLACKOUT, LATENCY, LOSS, PARTITION, Fault, FaultTable
-from fsw.core.scenario import ScenarioError, Step, parse_scenario
+from ground.scenario import ScenarioError, Step, parse_scenario
 
 TOML = """
 [[steps]]

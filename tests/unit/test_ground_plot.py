@@ -8,7 +8,7 @@ from fsw.cli import main
 from fsw.core.mavlink import Codec, mav, px4_custom_mode
 from fsw.core.rotation import q_from_euler
 from fsw.core.tlog import TlogWriter, read_tlog
-from fsw.plot import command_name, mode_name, split_log
+from ground.plot import command_name, mode_name, split_log
 
 SYSID = 3
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -35,7 +35,7 @@ from fsw.core.geo import GeoOrigin
 from fsw.core.keys import SIM_NODE, Keys
 from fsw.core.mavlink import DatagramParser, mav
 from fsw.core.transport import Transport, TransportError
-from fsw.homebase.gateway import API_LOCAL_BASE, API_REMOTE_BASE, GCS_LOCAL_PORT
+from fsw.core.ports import API_LOCAL_BASE, API_REMOTE_BASE, GCS_LOCAL_PORT
 
 SYSID = 1
 API_PORT = API_REMOTE_BASE + SYSID - 1  # MAVSDK's port for Cobot 1, as PX4 SITL's instance 0

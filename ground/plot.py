@@ -18,28 +18,15 @@ from typing import Callable
 
 import numpy as np
 
-from fsw.cobot.topics import NavState
 from fsw.core.geo import GeoOrigin
 from fsw.core.keys import SIM_SYSID
-from fsw.core.mavlink import MAVLinkMessage, mav, px4_mode_parts
+from fsw.core.mavlink import PX4_MODE_NAMES, MAVLinkMessage, mav, px4_mode_parts
 from fsw.core.rotation import q_to_euler
 from fsw.core.tlog import Record
 
 UINT16_UNKNOWN = 65535
 TLOG_NAME = re.compile(r"cobot-(\d+)\.tlog")
 Sample = tuple[float, MAVLinkMessage]
-
-
-def _mode_names() -> dict[tuple[int, int], str]:
-    """(main, sub) mode -> name as QGroundControl shows it (AUTO.LOITER). The first state of a mode
-    wins: DESCEND, which PX4 reports as AUTO.LAND, is shown so."""
-    names: dict[tuple[int, int], str] = {}
-    for state in NavState:
-        names.setdefault(state.px4_mode, state.name.replace("_", ".", 1))
-    return names
-
-
-MODE_NAMES = _mode_names()
 
 
 @dataclass
@@ -158,7 +145,7 @@ def _attitude_target(msg: MAVLinkMessage, axis: int) -> float:
 def mode_name(custom_mode: int) -> str:
     """PX4's name of a custom_mode word; main.sub for a mode this flight software does not know."""
     parts = px4_mode_parts(custom_mode)
-    return MODE_NAMES.get(parts, f"{parts[0]}.{parts[1]}")
+    return PX4_MODE_NAMES.get(parts, f"{parts[0]}.{parts[1]}")
 
 
 def command_name(command: int) -> str:
@@ -253,8 +240,8 @@ def _draw_modes(fig, cobot: CobotLog) -> bool:
 
 
 def _mode_rank(name: str) -> tuple[int, str]:
-    """Known modes in NavState order, unknown ones after them."""
-    known = list(MODE_NAMES.values())
+    """Known modes in PX4's order, unknown ones after them."""
+    known = list(PX4_MODE_NAMES.values())
     return (known.index(name), "") if name in known else (len(known), name)
 
 

@@ -13,7 +13,7 @@ from mavsdk.asyncio.plugins.telemetry import (Battery, FlightMode, LandedState, 
 
 from fsw.cli import build_parser
 from fsw.core.geo import GeoOrigin
-from fsw.demo import (MILESTONES, Narrator, Summary, busy_udp_ports, launch_argv, path_length, report,
+from ground.demo import (MILESTONES, Narrator, Summary, busy_udp_ports, launch_argv, path_length, report,
                       summary_lines, survey_plan, swarm_ports, timeline_line)
 
 HOME = GeoOrigin(-14.5, -40.0, 0.0)

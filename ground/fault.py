@@ -40,7 +40,7 @@ from fsw.core.clock import SimClock
 from fsw.core.faults import FaultError, FaultTable, decode_table, encode_table, fault_from
 from fsw.core.keys import DEFAULT_SWARM, Keys
 from fsw.core.mavlink import Codec, DatagramParser, mav
-from fsw.core.scenario import ScenarioError, Step, parse_scenario, yaml_available
+from ground.scenario import ScenarioError, Step, parse_scenario, yaml_available
 from fsw.core.transport import DEFAULT_ENDPOINT, Transport, TransportError
 
 TABLE_WAIT_S = 1.5  # wall seconds to wait for the current table: the keeper republishes every second

@@ -1,0 +1,4 @@
+"""Ground-side programs: what a user runs against the swarm from outside it (the demo ground
+station, the telemetry plots, the fault command and its scenarios). They use `fsw.core` (keys,
+MAVLink, transport, clock); nothing of the flight software, the simulator or the HIL contract
+imports them (the import contracts in pyproject.toml check both)."""
