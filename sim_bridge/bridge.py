@@ -268,5 +268,6 @@ class SimBridge:
             pub.put(share)
 
     def _status_frame(self) -> bytes:
+        links = self.links
         return encode_status(self.codec, self.time_usec, mav.SS_NODE_KIND_SIM, members=len(self.barrier.members),
-                             dropped=self.dropped)
+                             dropped=self.dropped + links.bad_links + links.dropped_steps)

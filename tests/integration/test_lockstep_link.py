@@ -1,6 +1,8 @@
-"""A host outlives its simulator: when the simulator's process dies, its host's Cobot leaves no
-lockstep behind, the host asks Zenoh for the next simulator's link and its Cobot joins that
-simulator's barrier (as a joined machine's hosts do when the first machine's swarm restarts)."""
+"""The lockstep link between real processes. A host outlives its simulator: when the simulator's
+process dies, the host asks Zenoh for the next simulator's link and its Cobot joins that
+simulator's barrier (as a joined machine's hosts do when the first machine's swarm restarts).
+Garbage on the simulator's port closes that connection, is counted in the simulator's status,
+and the lockstep goes on."""
 
 from __future__ import annotations
 
@@ -8,11 +10,15 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
 
+from fsw.core.keys import SIM_NODE, Keys
+from fsw.core.mavlink import DatagramParser, mav
 from fsw.core.transport import Transport
+from hil.link import HEADER, MAX_FRAME
 from tests.integration.ground import wait_text
 
 pytestmark = pytest.mark.integration
@@ -63,4 +69,50 @@ def test_a_host_links_to_the_next_simulator_when_its_simulator_dies(tmp_path):
             if proc is not None:
                 _stop(proc)
         assert _stop(host) == 0
+        router.close()
+
+
+def _sim_status(transport: Transport, keys: Keys, timeout_s: float):
+    """The next SS_NODE_STATUS the simulator puts (once per wall second)."""
+    latest = transport.latest(keys.status(SIM_NODE))
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        payload = latest.take()
+        if payload is not None:
+            for msg in DatagramParser().parse(payload):
+                if msg.get_msgId() == mav.MAVLINK_MSG_ID_SS_NODE_STATUS:
+                    return msg
+        time.sleep(0.05)
+    raise AssertionError(f"no status from the simulator within {timeout_s} s")
+
+
+def test_garbage_on_the_lockstep_port_is_counted_and_the_lockstep_goes_on(tmp_path):
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    keys = Keys(SWARM)
+    router = Transport(endpoint, router=True).open()
+    ground = Transport(endpoint).open()
+    host = _start("fsw.cobot", ["--sysid", "5"], endpoint, tmp_path / "host")
+    sim = _start("sim_bridge", ["--speed", "0", "--await-cobots", "1"], endpoint, tmp_path / "sim")
+    try:
+        sim_log = tmp_path / "sim" / "logs" / "sim.log"
+        wait_text(sim_log, "cobot 5 joined the lockstep barrier", 60)
+        assert _sim_status(ground, keys, 10).dropped == 0
+        port = ground.ask(keys.sim_lockstep, 5.0)
+        assert port is not None
+        with socket.create_connection(("127.0.0.1", int(port))) as stranger:
+            stranger.sendall(HEADER.pack(MAX_FRAME + 1))
+            stranger.settimeout(10)
+            assert stranger.recv(10) == b""  # closed by the simulator
+        wait_text(sim_log, "closed: frame of", 10)
+        deadline = time.monotonic() + 10
+        while (status := _sim_status(ground, keys, 10)).dropped != 1:
+            assert status.dropped == 0 and time.monotonic() < deadline, status
+        first = status.time_usec
+        while (status := _sim_status(ground, keys, 10)).time_usec <= first:  # the lockstep goes on
+            assert time.monotonic() < deadline, "simulation time stopped"
+        assert status.members == 1 and host.poll() is None
+    finally:
+        _stop(sim)
+        assert _stop(host) == 0
+        ground.close()
         router.close()
