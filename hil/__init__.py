@@ -1,4 +1,4 @@
-"""The HIL contract between the simulator and flight software, and its lockstep barrier."""
+"""The HIL contract between the simulator and flight software, its lockstep barrier, and the lockstep link that carries it."""
 
 from fsw.core.native import ensure_fresh
 
