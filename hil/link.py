@@ -1,10 +1,10 @@
 """The lockstep link: the simulator and each Cobot host exchange their one message per step each
 way over a TCP connection of their own, beside Zenoh.
 
-The step's round trip is on the critical path of every step, and through Zenoh it cost 136-220 us
-between two idle processes (a put, Zenoh's threads on both sides, a ring channel), against 26 us
-for a socket read straight by the waiting thread (measured alternately; a step of 6 Cobots takes
-about 700 us). Zenoh still carries everything else, and finds the link: the simulator answers
+The step's round trip is on the critical path of every step, and between two idle processes
+(600-byte messages, back to back) it took 122-125 us through Zenoh (a put, Zenoh's threads on
+both sides, a ring channel) against 23 us over loopback TCP read straight by the waiting thread;
+a step of 6 Cobots takes about 600 us. Zenoh still carries everything else, and finds the link: the simulator answers
 its port on `sim/lockstep` (`offer`), a host asks for it there and connects to the router's
 machine, where the simulator runs. TCP works the same between two machines as on one.
 
