@@ -264,13 +264,12 @@ class SimLinks:
             self.on_link(conn.host, False)
 
     def close(self) -> None:
+        """Close the listening socket and every connection (the simulator is stopping: nothing is
+        reported to `on_link`)."""
         if self._listener.fileno() < 0:
             return  # closed already
-        for conn in list(self._by_host.values()):
-            self._close(conn)
         for key in list(self._selector.get_map().values()):
-            if isinstance(key.data, _Connection):
-                self._close(key.data)
+            key.fileobj.close()
         self._selector.close()
-        for sock in (self._listener, self._woken, self._waker):
-            sock.close()
+        self._by_host.clear()
+        self._waker.close()

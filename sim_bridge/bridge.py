@@ -228,7 +228,7 @@ class SimBridge:
             self._wait(min(1.0, deadline - now))
 
     def _lockstep(self, links: Publisher) -> None:
-        """Publish step k to each host as soon as its Cobots are sensed, publish the propagation
+        """Send step k to each host as soon as its Cobots are sensed, publish the propagation
         table when due, then wait until every member answered or the deadline."""
         self._applied.clear()
         self._wait(0.0)

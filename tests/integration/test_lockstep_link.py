@@ -10,6 +10,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -17,7 +18,7 @@ import pytest
 
 from fsw.core.keys import SIM_NODE, Keys
 from fsw.core.mavlink import DatagramParser, mav
-from fsw.core.transport import Transport
+from fsw.core.transport import Inbox, Transport
 from hil.link import HEADER, MAX_FRAME
 from tests.integration.ground import wait_text
 
@@ -72,18 +73,23 @@ def test_a_host_links_to_the_next_simulator_when_its_simulator_dies(tmp_path):
         router.close()
 
 
-def _sim_status(transport: Transport, keys: Keys, timeout_s: float):
-    """The next SS_NODE_STATUS the simulator puts (once per wall second)."""
-    latest = transport.latest(keys.status(SIM_NODE))
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        payload = latest.take()
-        if payload is not None:
-            for msg in DatagramParser().parse(payload):
-                if msg.get_msgId() == mav.MAVLINK_MSG_ID_SS_NODE_STATUS:
-                    return msg
-        time.sleep(0.05)
-    raise AssertionError(f"no status from the simulator within {timeout_s} s")
+class SimStatus:
+    """The simulator's SS_NODE_STATUS as it puts them (once per wall second), on a ground session."""
+
+    def __init__(self, transport: Transport, keys: Keys):
+        self._arrived = threading.Event()
+        self._inbox = transport.inbox(keys.status(SIM_NODE), into=Inbox(wake=self._arrived.set))
+
+    def next(self, timeout_s: float):
+        """The newest status that arrived since the last call, waiting for one if none did."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            statuses = [msg for payload in self._inbox.drain() for msg in DatagramParser().parse(payload)
+                        if msg.get_msgId() == mav.MAVLINK_MSG_ID_SS_NODE_STATUS]
+            if statuses:
+                return statuses[-1]
+            assert self._arrived.wait(deadline - time.monotonic()), f"no status from the simulator within {timeout_s} s"
+            self._arrived.clear()
 
 
 def test_garbage_on_the_lockstep_port_is_counted_and_the_lockstep_goes_on(tmp_path):
@@ -91,12 +97,13 @@ def test_garbage_on_the_lockstep_port_is_counted_and_the_lockstep_goes_on(tmp_pa
     keys = Keys(SWARM)
     router = Transport(endpoint, router=True).open()
     ground = Transport(endpoint).open()
+    sim_status = SimStatus(ground, keys)
     host = _start("fsw.cobot", ["--sysid", "5"], endpoint, tmp_path / "host")
     sim = _start("sim_bridge", ["--speed", "0", "--await-cobots", "1"], endpoint, tmp_path / "sim")
     try:
         sim_log = tmp_path / "sim" / "logs" / "sim.log"
         wait_text(sim_log, "cobot 5 joined the lockstep barrier", 60)
-        assert _sim_status(ground, keys, 10).dropped == 0
+        assert sim_status.next(10).dropped == 0
         port = ground.ask(keys.sim_lockstep, 5.0)
         assert port is not None
         with socket.create_connection(("127.0.0.1", int(port))) as stranger:
@@ -105,10 +112,10 @@ def test_garbage_on_the_lockstep_port_is_counted_and_the_lockstep_goes_on(tmp_pa
             assert stranger.recv(10) == b""  # closed by the simulator
         wait_text(sim_log, "closed: frame of", 10)
         deadline = time.monotonic() + 10
-        while (status := _sim_status(ground, keys, 10)).dropped != 1:
+        while (status := sim_status.next(10)).dropped != 1:
             assert status.dropped == 0 and time.monotonic() < deadline, status
         first = status.time_usec
-        while (status := _sim_status(ground, keys, 10)).time_usec <= first:  # the lockstep goes on
+        while (status := sim_status.next(10)).time_usec <= first:  # the lockstep goes on
             assert time.monotonic() < deadline, "simulation time stopped"
         assert status.members == 1 and host.poll() is None
     finally:
