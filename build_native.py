@@ -55,6 +55,9 @@ MODULES = [
     "fsw/cobot/host.py",
     "fsw/cobot/failsafe.py",
     "fsw/cobot/navigator.py",
+    "fsw/core/schedule.py",
+    "fsw/cobot/modules.py",
+    "fsw/cobot/flight_modes.py",
 ]
 PACKAGES = ("fsw", "hil", "sim_bridge")  # where the compiled modules live (no other extensions there)
 GROUP = "fsw.native"  # the shared library of the group: fsw/native__mypyc.*.so

@@ -12,11 +12,12 @@ import logging
 from dataclasses import dataclass
 from enum import Enum
 
+from fsw.core.bus import Topic
 from fsw.core.fsm import StateMachine
 from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_TEMPORARILY_REJECTED, RESULT_UNSUPPORTED
-from fsw.core.params import ParamStore
+from fsw.core.params import ParamSpec, ParamStore, fparam
 from fsw.cobot.failsafe import Action, Failsafe, Flags
-from fsw.cobot.topics import Battery, NavState
+from fsw.cobot.topics import Battery, NavState, VehicleStatus
 
 log = logging.getLogger("commander")
 
@@ -140,8 +141,11 @@ class Answer:
 class Commander:
     """Arming, the user's intended mode, and the mode actually flown (the failsafe may override)."""
 
-    def __init__(self, params: ParamStore, on_event=None, refresh=None):
+    def __init__(self, params: ParamStore, on_event=None, refresh=None, status: Topic[VehicleStatus] | None = None):
         self.p = params
+        # what it publishes after every change: at its periodic update and at each request
+        self.status: Topic[VehicleStatus] = status if status is not None else Topic(
+            "vehicle_status", VehicleStatus(False, NavState.AUTO_LOITER, False, True, False, False))
         self._on_event = on_event or (lambda severity, text: None)
         self._refresh = refresh or (lambda: None)  # brings `cond` up to date before a request
         self.arming = StateMachine("arming", ARMING_TABLE, ArmingState.INIT, self._on_arming_change)
@@ -212,7 +216,19 @@ class Commander:
         return ""
 
     # --- requests ----------------------------------------------------------------------------
+    def publish_status(self) -> None:
+        """vehicle_status, when anything in it changed."""
+        status = VehicleStatus(self.armed, self.nav_state, self.terminated, self.arming.state is ArmingState.INIT,
+                               self.failsafe.decision.takes_control, self.armed or not self.arming_check())
+        if status != self.status.latest:
+            self.status.publish(status)
+
     def request_arm(self, now: int, force: bool = False) -> Answer:
+        answer = self._arm(now, force)
+        self.publish_status()
+        return answer
+
+    def _arm(self, now: int, force: bool) -> Answer:
         self._refresh()
         if self.armed:
             return Answer(RESULT_ACCEPTED)
@@ -229,6 +245,11 @@ class Commander:
         return Answer(RESULT_ACCEPTED)
 
     def request_disarm(self, force: bool = False) -> Answer:
+        answer = self._disarm_request(force)
+        self.publish_status()
+        return answer
+
+    def _disarm_request(self, force: bool) -> Answer:
         if not self.armed:
             return Answer(RESULT_ACCEPTED)
         if not self.cond.landed and not force:
@@ -238,6 +259,11 @@ class Commander:
 
     def request_mode(self, target: NavState) -> Answer:
         """A user's mode switch: it becomes the intended mode and ends a failsafe that allows it."""
+        answer = self._switch(target)
+        self.publish_status()
+        return answer
+
+    def _switch(self, target: NavState) -> Answer:
         if target is self.intended and not self.failsafe.decision.takes_control:
             return Answer(RESULT_ACCEPTED)
         self._refresh()
@@ -255,6 +281,7 @@ class Commander:
         self.intended = target
         if not self.failsafe.decision.takes_control:
             self._fly(target)
+        self.publish_status()
 
     def _fly(self, target: NavState) -> None:
         if target is not self.nav_state:
@@ -263,6 +290,10 @@ class Commander:
 
     # --- periodic ----------------------------------------------------------------------------
     def update(self, now: int) -> None:
+        self._update(now)
+        self.publish_status()
+
+    def _update(self, now: int) -> None:
         c = self.cond
         if self.arming.state is ArmingState.INIT and c.imu and c.nav_fix:
             self.arming.handle(ArmingEvent.SENSORS_READY)
@@ -303,3 +334,9 @@ class Commander:
         if self.intended in (NavState.AUTO_LAND, NavState.AUTO_RTL, NavState.AUTO_TAKEOFF):
             self.intended = NavState.AUTO_LOITER
         self._fly(self.intended)
+
+
+PARAMS: list[ParamSpec] = [
+    fparam("COM_DISARM_LAND", 2.0, -1.0, 20.0, "s", "Auto-disarm this long after landing (<= 0: never)"),
+    fparam("COM_DISARM_PRFLT", 10.0, -1.0, 60.0, "s", "Auto-disarm if no takeoff this long after arming (<= 0: never)"),
+]

@@ -105,14 +105,14 @@ class CommandHandler:
         alt = self._amsl(c, p[6])
         lat, lon = _position_or_nan(p[4], p[5])
         change_mode = math.isfinite(p[1]) and int(p[1]) & mav.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE
-        answer = self.fsw.reposition(lat, lon, alt, p[3], bool(change_mode))
+        answer = self.fsw.modes.reposition(lat, lon, alt, p[3], bool(change_mode))
         if answer.ok and math.isfinite(p[0]) and p[0] > 0:
             self.fsw.navigator.cruise_override = min(p[0], self.fsw.p["MPC_XY_VEL_MAX"])
         return answer
 
     def _comm_chain(self, c: Command) -> Answer:
         place, spacing, altitude, heading, lat, lon, approach = c.params
-        return self.fsw.comm_chain(lat, lon, place, spacing, altitude, heading, approach)
+        return self.fsw.modes.comm_chain(lat, lon, place, spacing, altitude, heading, approach)
 
     def _amsl(self, c: Command, alt: float) -> float:
         """An altitude of a command as AMSL: COMMAND_INT's relative frames count from home."""

@@ -29,14 +29,13 @@ whether the sensor is healthy: fused lately, at its rate, not stuck and not most
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from fsw.core.geo import GeoOrigin
-from fsw.core.params import ParamStore
+from fsw.core.params import ParamSpec, ParamStore, fparam, iparam
 from fsw.core.rotation import (
     IDENTITY, Quat, Vec, cross, normalize, q_from_axes, q_from_euler, q_integrate, q_mul, q_rotate, q_rotate_inv, q_yaw,
 )
-from fsw.cobot.topics import VehicleState
+from fsw.cobot.topics import EstimatorHealth, VehicleState
 from hil.contract import NavFix, SensorStep
 
 # Full scales (PX4 SITL's IMU ranges): a value beyond them is not a measurement.
@@ -75,19 +74,6 @@ MAG_LPF_TAU = 0.5  # s, low pass of the earth-frame field (the yaw loop's is 1 /
 ACC_LOST_NOISE = 2.0  # m/s^2: process noise without an accelerometer (twice the Cobot's manoeuvres)
 BARO_DRIFT = 0.01  # m/sqrt(s): random walk of the barometer offset (weather, temperature)
 DT_MAX = 0.05  # s: a longer gap is integrated as this (a stalled process, not motion)
-
-
-@dataclass(slots=True)
-class EstimatorHealth:
-    """Each sensor flag: its data is fresh, at its rate, not stuck and passing its checks."""
-    gyro: bool = False
-    accel: bool = False
-    mag: bool = False
-    baro: bool = False
-    fix: bool = False
-    attitude: bool = False  # initialised and the gyro healthy: PX4 fails safe without it
-    altitude: bool = False  # the fix or the barometer fused within EKF2_NOAID_TOUT
-    position: bool = False  # the fix fused within EKF2_NOAID_TOUT (PX4's dead-reckoning limit)
 
 
 class SensorMonitor:
@@ -554,3 +540,28 @@ def _accumulate(acc: list, v: Vec) -> None:
     acc[1] += v[1]
     acc[2] += v[2]
     acc[3] += 1
+
+
+PARAMS: list[ParamSpec] = [
+    # Estimator (PX4 attitude_estimator_q ATT_* / EKF2_* names).
+    fparam("ATT_W_ACC", 0.2, 0.0, 1.0, "1/s", "Weight of the gravity (tilt) reference in the attitude filter"),
+    # Titan's field is 5e-5 gauss against 2e-5 gauss of noise: a light weight, as PX4's default.
+    fparam("ATT_W_MAG", 0.1, 0.0, 1.0, "1/s", "Weight of the magnetometer (yaw) reference"),
+    # The bias integrates the weighted correction: 0.05 damps the tilt loop critically (PX4's 0.1:
+    # 0.71) and the yaw loop at 0.71 (0.5), and feeds half as much heading noise into the bias.
+    fparam("ATT_W_GYRO_BIAS", 0.05, 0.0, 1.0, "1/s", "Gyro bias learning weight (Cobot default)"),
+    fparam("ATT_BIAS_MAX", 0.05, 0.0, 2.0, "rad/s", "Max gyro bias the filter learns"),
+    fparam("ATT_MAG_DECL", 0.0, -180.0, 180.0, "deg", "Magnetic declination"),
+    fparam("EKF2_ACC_NOISE", 0.35, 0.01, 5.0, "m/s^2", "Accelerometer noise of the velocity prediction (1 sigma a step)"),
+    # The VIO fix is good to a few cm (SIM_NAV_NOISE 0.03 m, SIM_NAV_VNOISE 0.02 m/s): PX4's GNSS
+    # figures (0.5 m, 0.3 m/s) would ignore most of it.
+    fparam("EKF2_GPS_P_NOISE", 0.1, 0.01, 10.0, "m", "Min fix position noise (eph, epv when larger) (Cobot default)"),
+    fparam("EKF2_GPS_V_NOISE", 0.05, 0.01, 5.0, "m/s", "Fix velocity noise (Cobot default)"),
+    fparam("EKF2_BARO_NOISE", 0.2, 0.01, 15.0, "m", "Barometer noise (Cobot default; SIM_BARO_NOISE 0.1 m)"),
+    fparam("EKF2_GPS_P_GATE", 5.0, 1.0, 10.0, "SD", "Gate of the fix position innovation"),
+    fparam("EKF2_GPS_V_GATE", 5.0, 1.0, 10.0, "SD", "Gate of the fix velocity innovation"),
+    fparam("EKF2_BARO_GATE", 5.0, 1.0, 10.0, "SD", "Gate of the barometer innovation"),
+    # A 2 deg tilt error is 0.047 m/s^2 of acceleration on Titan: 0.1 m of drift in 2 s (PX4: 5 s).
+    iparam("EKF2_NOAID_TOUT", 2_000_000, 500_000, 10_000_000, "us", "Dead reckoning limit: position invalid this long "
+           "after the last fused fix (Cobot default)"),
+]

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from enum import Enum, IntEnum
 from typing import Callable
 
-from fsw.core.params import ParamStore
+from fsw.core.params import ParamSpec, ParamStore, fparam, iparam
 from fsw.cobot.topics import NavState
 
 log = logging.getLogger("failsafe")
@@ -296,3 +296,29 @@ def _excepted(intended: NavState, mask: int) -> bool:
     if intended is NavState.OFFBOARD:
         return bool(mask & EXCEPT_OFFBOARD)
     return False
+
+
+PARAMS: list[ParamSpec] = [
+    # Data link (PX4 commander): loss of the ground station's HEARTBEAT
+    fparam("COM_DL_LOSS_T", 10.0, 5.0, 300.0, "s", "Data-link loss time-out"),
+    iparam("NAV_DLL_ACT", 0, 0, 6, "", "Data-link loss action: 0 off, 1 hold, 2 return, 3 land, 5 terminate, 6 disarm"),
+    iparam("COM_DLL_EXCEPT", 0, 0, 31, "", "Data-link loss exceptions: 1 mission, 2 hold/auto modes, 4 offboard"),
+    # Manual control (RC or MANUAL_CONTROL)
+    iparam("NAV_RCL_ACT", 2, 0, 6, "", "Manual-control loss action (as NAV_DLL_ACT)"),
+    iparam("COM_RCL_EXCEPT", 0, 0, 31, "", "Manual-control loss exceptions (as COM_DLL_EXCEPT)"),
+    # Offboard
+    fparam("COM_OF_LOSS_T", 1.0, 0.0, 60.0, "s", "Offboard setpoint loss time-out"),
+    iparam("COM_OBL_RC_ACT", 0, 0, 7, "", "Offboard loss action: 0 position, 1 altitude, 2 stabilized, 3 return, 4 land, "
+           "5 hold, 6 terminate, 7 disarm"),
+    # Battery
+    iparam("COM_LOW_BAT_ACT", 0, 0, 3, "", "Battery failsafe: 0 warn, 1 return (critical), 2 land (critical), "
+           "3 return at critical, land at emergency"),
+    # Geofence (the cylinder around home)
+    fparam("GF_MAX_HOR_DIST", 0.0, 0.0, 10000.0, "m", "Max horizontal distance from home (0: off)"),
+    fparam("GF_MAX_VER_DIST", 0.0, 0.0, 10000.0, "m", "Max height above home (0: off)"),
+    iparam("GF_ACTION", 1, 0, 5, "", "Geofence action: 0 none, 1 warn, 2 hold, 3 return, 4 terminate, 5 land"),
+    # Failure detector and actuator failures
+    iparam("COM_ACT_FAIL_ACT", 0, 0, 4, "", "Motor failure action: 0 warn, 1 hold, 2 land, 3 return, 4 terminate"),
+    iparam("CBRK_FLIGHTTERM", 121212, 0, 121212, "", "Circuit breaker of flight termination (121212: disabled)"),
+    fparam("COM_SPOOLUP_TIME", 1.0, 0.0, 5.0, "s", "After arming, failures disarm instead of terminating"),
+]

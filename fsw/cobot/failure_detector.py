@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from fsw.core.params import ParamStore
+from fsw.core.params import ParamSpec, ParamStore, fparam, iparam
 from fsw.core.rotation import Quat, q_to_euler
 
 MIN_COMMAND = 0.02  # below this output an ESC's telemetry says nothing useful
@@ -60,3 +60,13 @@ def _since(since: int | None, now: int, condition: bool) -> int | None:
     if not condition:
         return None
     return now if since is None else since
+
+
+PARAMS: list[ParamSpec] = [
+    iparam("FD_FAIL_R", 60, 0, 180, "deg", "Roll angle beyond which the attitude has failed (0: off)"),
+    iparam("FD_FAIL_P", 60, 0, 180, "deg", "Pitch angle beyond which the attitude has failed (0: off)"),
+    fparam("FD_FAIL_R_TTRI", 0.3, 0.02, 5.0, "s", "Time the roll limit must be exceeded"),
+    fparam("FD_FAIL_P_TTRI", 0.3, 0.02, 5.0, "s", "Time the pitch limit must be exceeded"),
+    iparam("FD_ACT_EN", 1, 0, 1, "", "Detect motor failures from the ESC telemetry"),
+    iparam("FD_ACT_MOT_TOUT", 100, 10, 10000, "ms", "Time an ESC must under-deliver before a motor failure"),
+]

@@ -17,10 +17,10 @@ import random
 from dataclasses import is_dataclass, replace
 from typing import cast
 
-from fsw.cobot.commander import Answer
 from fsw.core.geo import GeoOrigin
 from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, RESULT_UNSUPPORTED, mav
-from fsw.core.params import ParamStore
+from fsw.core.params import ParamSpec, ParamStore, iparam
+from fsw.cobot.commander import Answer
 from hil.contract import G_EARTH, SensorStep
 
 GYRO = mav.FAILURE_UNIT_SENSOR_GYRO
@@ -219,3 +219,9 @@ class FailureInjector:
             lat, lon, _ = GeoOrigin(value.lat_deg, value.lon_deg, value.alt_m).to_global(0.0, WRONG_GPS_EAST_M, 0.0)
             return replace(value, lat_deg=lat, lon_deg=lon)
         return replace(value, voltage_v=self.p["BAT1_V_EMPTY"] * self.p["BAT1_N_CELLS"])
+
+
+PARAMS: list[ParamSpec] = [
+    # Failure injection (PX4 SYS_FAILURE_EN). PX4 reads it at boot; here every command reads it.
+    iparam("SYS_FAILURE_EN", 0, 0, 1, "", "Allow MAV_CMD_INJECT_FAILURE (failures can easily cause crashes)"),
+]

@@ -19,9 +19,9 @@ from pathlib import Path
 from typing import Callable
 
 from fsw.core.keys import Keys, cobot_node, host_name
+from fsw.core.log_context import logging_as
 from fsw.core.params import ParamStore
 from fsw.core.radio_port import Air
-from fsw.core.log_context import logging_as
 from fsw.core.runtime import settle_heap
 from fsw.core.transport import Transport, endpoint_host
 from fsw.cobot.node import CobotNode

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from fsw.core.params import ParamStore
+from fsw.core.params import ParamSpec, ParamStore, fparam
 from fsw.cobot.topics import VehicleState
 
 LIFTOFF_HEIGHT_M = 0.3
@@ -49,3 +49,10 @@ class LandDetector:
         else:
             self._since = None
         return self.landed
+
+
+PARAMS: list[ParamSpec] = [
+    fparam("LNDMC_Z_VEL_MAX", 0.25, 0.05, 5.0, "m/s", "Land detector: max vertical speed"),
+    fparam("LNDMC_XY_VEL_MAX", 0.5, 0.05, 5.0, "m/s", "Land detector: max horizontal speed"),
+    fparam("LNDMC_TRIG_TIME", 1.0, 0.1, 10.0, "s", "Land detector: time the conditions must hold"),
+]

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from fsw.core.params import ParamStore
+from fsw.core.params import ParamSpec, ParamStore, fparam, iparam
 from fsw.core.rotation import IDENTITY, Quat, q_from_euler, q_mul, wrap_pi
 from fsw.cobot.topics import NAN3, AttitudeSetpoint, NavState, PositionSetpoint, RateSetpoint, VehicleState
 
@@ -255,3 +255,30 @@ class ManualFlight:
         if t < 0.5:
             return lo + (hover - lo) * 2.0 * t
         return hover + (hi - hover) * 2.0 * (t - 0.5)
+
+
+PARAMS: list[ParamSpec] = [
+    # Manual control (PX4 manual_control, flight tasks, mc_att_control, mc_rate_control)
+    fparam("COM_RC_LOSS_T", 0.5, 0.0, 35.0, "s", "Manual control is lost this long after the last stick input"),
+    # Titan: PX4's 10 m/s is three times the Cobot's MPC_XY_VEL_MAX, and g tan(35 deg) is 0.95 m/s^2.
+    fparam("MPC_VEL_MANUAL", 3.0, 0.5, 20.0, "m/s", "Position mode: horizontal speed at full stick (Cobot default)"),
+    fparam("MPC_HOLD_DZ", 0.1, 0.0, 1.0, "", "Stick deadzone of the piloted modes (and position hold)"),
+    fparam("MPC_XY_MAN_EXPO", 0.6, 0.0, 1.0, "", "Position mode: horizontal stick expo (0 linear, 1 cubic)"),
+    fparam("MPC_Z_MAN_EXPO", 0.6, 0.0, 1.0, "", "Altitude and position modes: throttle stick expo"),
+    fparam("MPC_YAW_EXPO", 0.6, 0.0, 1.0, "", "Yaw stick expo"),
+    fparam("MPC_HOLD_MAX_XY", 0.8, 0.0, 3.0, "m/s", "Hold the position once slower than this (0: at once)"),
+    fparam("MPC_HOLD_MAX_Z", 0.6, 0.0, 3.0, "m/s", "Hold the altitude once slower than this (0: at once)"),
+    fparam("MPC_MAN_TILT_MAX", 35.0, 1.0, 70.0, "deg", "Stabilized and altitude modes: tilt at full stick"),
+    # PX4's 150 deg/s assumes its MC_YAWRATE_MAX of 200; the Cobot's attitude loop stops at 100.
+    fparam("MPC_MAN_Y_MAX", 100.0, 0.0, 400.0, "deg/s", "Yaw rate at full stick (Cobot default: MC_YAWRATE_MAX)"),
+    # Titan: PX4's 0.08 is 12 times the Cobot's hover thrust; 0.001 keeps about PX4's 16 % of hover.
+    fparam("MPC_MANTHR_MIN", 0.001, 0.0, 1.0, "", "Stabilized and acro: thrust at the lowest throttle (Cobot default)"),
+    iparam("MPC_THR_CURVE", 0, 0, 2, "", "Throttle curve: 0 or 2 mid-stick is MPC_THR_HOVER, 1 linear"),
+    fparam("MC_ACRO_R_MAX", 100.0, 0.0, 1800.0, "deg/s", "Acro: roll rate at full stick"),
+    fparam("MC_ACRO_P_MAX", 100.0, 0.0, 1800.0, "deg/s", "Acro: pitch rate at full stick"),
+    fparam("MC_ACRO_Y_MAX", 100.0, 0.0, 1800.0, "deg/s", "Acro: yaw rate at full stick"),
+    fparam("MC_ACRO_EXPO", 0.0, 0.0, 1.0, "", "Acro: roll and pitch expo"),
+    fparam("MC_ACRO_EXPO_Y", 0.0, 0.0, 1.0, "", "Acro: yaw expo"),
+    fparam("MC_ACRO_SUPEXPO", 0.0, 0.0, 0.95, "", "Acro: roll and pitch super expo"),
+    fparam("MC_ACRO_SUPEXPOY", 0.0, 0.0, 0.95, "", "Acro: yaw super expo"),
+]

@@ -46,13 +46,13 @@ class MavlinkEndpoint:
         self._send = send
         self.ignored = 0
         self._text_id = 0
-        self.telemetry = Telemetry(sysid, self.codec, fsw, params, self.send)
+        self.telemetry = Telemetry(sysid, self.codec, fsw.bus, params, self.send)
         self.missions = MissionStore(mission_path)
         self.mission = MissionProtocol(self.codec.mav, self.send, self.missions, sysid, AUTOPILOT_COMPONENT)
         self.commands = CommandHandler(fsw, self.telemetry, self.mission)
         self.telemetry.add_builder(mav.MAVLINK_MSG_ID_MISSION_CURRENT, self._mission_current, MISSION_CURRENT_INTERVAL_S)
         self.missions.on_change(self._mission_changed)
-        fsw.load_mission(self.missions.items(MISSION), self.missions.current_seq, True)
+        fsw.modes.load_mission(self.missions.items(MISSION), self.missions.current_seq, True)
         self._inputs: dict[int, Callable[[MAVLinkMessage], None]] = {
             mav.MAVLINK_MSG_ID_COMMAND_LONG: self._command,
             mav.MAVLINK_MSG_ID_COMMAND_INT: self._command,
@@ -149,7 +149,7 @@ class MavlinkEndpoint:
     # --- mission ----------------------------------------------------------------------------
     def _mission_changed(self, mission_type: int, items_changed: bool) -> None:
         if mission_type == MISSION:
-            self.fsw.load_mission(self.missions.items(MISSION), self.missions.current_seq, items_changed)
+            self.fsw.modes.load_mission(self.missions.items(MISSION), self.missions.current_seq, items_changed)
 
     def _mission_current(self) -> MAVLinkMessage:
         fsw = self.fsw

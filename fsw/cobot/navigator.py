@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 from enum import Enum
 
-from fsw.core.params import ParamStore
 from fsw.core.mavlink import mav
+from fsw.core.params import ParamSpec, ParamStore, fparam
 from fsw.cobot.control.trajectory import Ramp
 from fsw.cobot.mission_runner import MissionRunner, Target
 from fsw.cobot.topics import Home, NavState, PositionSetpoint, VehicleState
@@ -267,3 +267,13 @@ def _stopping_point(pos: tuple[float, ...], vel: tuple[float, ...], acc: float) 
         return pos
     d = speed * speed / (2 * acc)
     return tuple(pos[k] + vel[k] / speed * d for k in range(len(pos)))
+
+
+PARAMS: list[ParamSpec] = [
+    fparam("MIS_TAKEOFF_ALT", 2.5, 0.0, 80.0, "m", "Takeoff altitude above home (PX4 default)"),
+    fparam("NAV_ACC_RAD", 1.0, 0.05, 200.0, "m", "Acceptance radius"),
+    fparam("RTL_RETURN_ALT", 10.0, 0.0, 150.0, "m", "Return altitude above home (Cobot default)"),
+    fparam("RTL_DESCEND_ALT", 5.0, 0.0, 100.0, "m", "Height above home at which RTL starts the descent"),
+    fparam("MIS_DIST_1WP", 500.0, -1.0, 10000.0, "m", "Max distance from home to the first waypoint (<= 0: no check)"),
+    fparam("MIS_DIST_WPS", 1000.0, -1.0, 10000.0, "m", "Max distance between two waypoints (<= 0: no check)"),
+]

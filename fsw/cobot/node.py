@@ -158,11 +158,11 @@ class CobotNode:
         return self.endpoint.codec.mav.radio_status_encode(rssi, rssi, txbuf, 0, 0, row.lost % 65536, 0)
 
     def _status_frame(self, now: int) -> bytes:
-        fsw = self.fsw
-        state, home, bat = fsw.state.latest, fsw.home.latest, fsw.battery.latest
+        bus = self.fsw.bus
+        state, home, bat = bus.vehicle_state.latest, bus.home.latest, bus.battery.latest
         alt = home.pos[2] - state.pos[2] if state is not None and home is not None else float("nan")
         battery = int(round(bat.remaining * 100)) if bat is not None and bat.remaining >= 0 else -1
         dropped = self.bad_steps + self.radio_parser.dropped + self.errors
-        return encode_status(self.endpoint.codec, now, mav.SS_NODE_KIND_COBOT, armed=fsw.commander.armed,
+        return encode_status(self.endpoint.codec, now, mav.SS_NODE_KIND_COBOT, armed=bus.vehicle_status.latest.armed,
                              custom_mode=self.endpoint.custom_mode(), altitude=alt, battery=battery,
                              dropped=dropped) + self.radio.stats_frames(self.endpoint.codec)

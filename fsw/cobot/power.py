@@ -6,7 +6,7 @@ warning levels BAT_LOW_THR, BAT_CRIT_THR and BAT_EMERGEN_THR."""
 from __future__ import annotations
 
 from fsw.core.mavlink import mav
-from fsw.core.params import ParamStore
+from fsw.core.params import ParamSpec, ParamStore, fparam, iparam
 from fsw.cobot.topics import Battery
 from hil.contract import BatteryReading
 
@@ -58,3 +58,15 @@ class BatteryEstimator:
         if remaining < p["BAT_LOW_THR"]:
             return mav.MAV_BATTERY_CHARGE_STATE_LOW
         return mav.MAV_BATTERY_CHARGE_STATE_OK
+
+
+PARAMS: list[ParamSpec] = [
+    iparam("BAT1_N_CELLS", 3, 1, 16, "", "Cells in series"),
+    fparam("BAT1_CAPACITY", 2200.0, -1.0, 100000.0, "mAh", "Capacity"),
+    fparam("BAT1_V_EMPTY", 3.5, 2.5, 4.5, "V", "Cell voltage when empty (under load)"),
+    fparam("BAT1_V_CHARGED", 4.05, 3.0, 5.0, "V", "Cell voltage when full"),
+    fparam("BAT1_R_INTERNAL", 0.05, -1.0, 0.2, "ohm", "Pack internal resistance"),
+    fparam("BAT_LOW_THR", 0.15, 0.12, 0.5, "", "Low battery level"),
+    fparam("BAT_CRIT_THR", 0.07, 0.05, 0.25, "", "Critical battery level"),
+    fparam("BAT_EMERGEN_THR", 0.05, 0.03, 0.1, "", "Emergency battery level"),
+]

@@ -12,10 +12,9 @@ from typing import Callable, Final
 from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, Codec, MAVLinkMessage, WireFormat, mav, px4_custom_mode
 from fsw.core.params import ParamStore
 from fsw.core.rotation import q_to_euler
-from fsw.cobot.commander import Answer, ArmingState
-from fsw.cobot.flight import FlightSoftware
+from fsw.cobot.commander import Answer
 from fsw.cobot.offboard import YAW_IGNORE, YAW_RATE_IGNORE
-from fsw.cobot.topics import PositionSetpoint
+from fsw.cobot.topics import CobotBus, PositionSetpoint, Spool
 
 FLIGHT_SW_VERSION = (0 << 24) | (1 << 16) | (0 << 8) | 0xFF  # 0.1.0 release
 
@@ -63,11 +62,10 @@ Built = MAVLinkMessage | bytes | None  # a message, a frame packed already, or n
 
 
 class Telemetry:
-    def __init__(self, sysid: int, codec: Codec, fsw: FlightSoftware, params: ParamStore,
-                 send: Callable[[Built], None]):
+    def __init__(self, sysid: int, codec: Codec, bus: CobotBus, params: ParamStore, send: Callable[[Built], None]):
         self.sysid = sysid
         self.codec = codec
-        self.fsw = fsw
+        self.bus = bus
         self.params = params
         self.send = send
         self.defaults: dict[int, float] = dict(DEFAULT_STREAMS)  # what interval 0 restores
@@ -147,39 +145,40 @@ class Telemetry:
 
     # --- message builders -------------------------------------------------------------------
     def custom_mode(self) -> int:
-        main, sub = self.fsw.commander.nav_state.px4_mode
+        main, sub = self.bus.vehicle_status.latest.nav_state.px4_mode
         return px4_custom_mode(main, sub)
 
     def _heartbeat(self) -> MAVLinkMessage:
-        cmd = self.fsw.commander
+        vs = self.bus.vehicle_status.latest
         base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-        if cmd.armed:
+        if vs.armed:
             base |= mav.MAV_MODE_FLAG_SAFETY_ARMED
         base |= mav.MAV_MODE_FLAG_STABILIZE_ENABLED | mav.MAV_MODE_FLAG_GUIDED_ENABLED | mav.MAV_MODE_FLAG_AUTO_ENABLED
-        if cmd.terminated:
+        if vs.terminated:
             status = mav.MAV_STATE_FLIGHT_TERMINATION
-        elif cmd.arming.state is ArmingState.INIT:
+        elif vs.booting:
             status = mav.MAV_STATE_BOOT
-        elif cmd.failsafe.decision.takes_control:
+        elif vs.failsafe:
             status = mav.MAV_STATE_CRITICAL
         else:
-            status = mav.MAV_STATE_ACTIVE if cmd.armed else mav.MAV_STATE_STANDBY
+            status = mav.MAV_STATE_ACTIVE if vs.armed else mav.MAV_STATE_STANDBY
         return self.codec.mav.heartbeat_encode(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, base, self.custom_mode(), status)
 
     def _sys_status(self) -> MAVLinkMessage:
-        fsw = self.fsw
-        c = fsw.commander.cond
-        h = fsw.estimator.health
-        health = _CONTROL_BITS if c.attitude else 0
+        bus = self.bus
+        h = bus.estimator_health.latest
+        state = bus.vehicle_state.latest
+        position = h.fix and h.position and state is not None and state.valid
+        health = _CONTROL_BITS if h.attitude else 0
         for ok, bit in ((h.gyro, mav.MAV_SYS_STATUS_SENSOR_3D_GYRO), (h.accel, mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL),
                         (h.mag, mav.MAV_SYS_STATUS_SENSOR_3D_MAG), (h.baro, mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE),
-                        (c.attitude, mav.MAV_SYS_STATUS_AHRS), (c.nav_fix and c.position, mav.MAV_SYS_STATUS_SENSOR_GPS)):
+                        (h.attitude, mav.MAV_SYS_STATUS_AHRS), (position, mav.MAV_SYS_STATUS_SENSOR_GPS)):
             if ok:
                 health |= bit
-        bat = fsw.battery.latest
+        bat = bus.battery.latest
         if bat is not None and bat.remaining >= self.params["BAT_LOW_THR"]:
             health |= mav.MAV_SYS_STATUS_SENSOR_BATTERY
-        if fsw.commander.armed or not fsw.commander.arming_check():
+        if bus.vehicle_status.latest.prearm_ok:
             health |= mav.MAV_SYS_STATUS_PREARM_CHECK
         voltage = int(bat.voltage * 1000) if bat else 65535
         current = int(bat.current * 100) if bat else -1
@@ -187,10 +186,10 @@ class Telemetry:
         return self.codec.mav.sys_status_encode(_SENSORS, _SENSORS, health, 0, voltage, current, remaining, 0, 0, 0, 0, 0, 0)
 
     def _extended_sys_state(self) -> MAVLinkMessage:
-        return self.codec.mav.extended_sys_state_encode(mav.MAV_VTOL_STATE_UNDEFINED, int(self.fsw.landed_state.latest))
+        return self.codec.mav.extended_sys_state_encode(mav.MAV_VTOL_STATE_UNDEFINED, int(self.bus.landed_state.latest))
 
     def _attitude(self) -> bytes | None:
-        s = self.fsw.state.latest
+        s = self.bus.vehicle_state.latest
         if s is None:
             return None
         roll, pitch, yaw = q_to_euler(s.q)
@@ -198,7 +197,7 @@ class Telemetry:
         return self.codec.wire_frame(ATTITUDE, ATTITUDE.struct.pack(s.time_usec // 1000, roll, pitch, yaw, r[0], r[1], r[2]))
 
     def _attitude_quaternion(self) -> bytes | None:
-        s = self.fsw.state.latest
+        s = self.bus.vehicle_state.latest
         if s is None:
             return None
         q, r = s.q, s.rates
@@ -206,22 +205,23 @@ class Telemetry:
             s.time_usec // 1000, q[0], q[1], q[2], q[3], r[0], r[1], r[2], 0.0, 0.0, 0.0, 0.0))
 
     def _relative_alt(self) -> float:
-        s, home = self.fsw.state.latest, self.fsw.home.latest
+        s, home = self.bus.vehicle_state.latest, self.bus.home.latest
         return s.alt - home.alt if s is not None and home is not None else 0.0
 
     def _attitude_target(self) -> MAVLinkMessage | None:
-        fsw = self.fsw
-        if not fsw.commander.armed:
+        bus = self.bus
+        if not bus.vehicle_status.latest.armed:
             return None
-        rates = fsw.rate_sp or (0.0, 0.0, fsw.yaw_rate_ff)
-        mask = 0 if fsw.rate_sp is not None else 0b11
-        return self.codec.mav.attitude_target_encode(fsw.now // 1000, mask, fsw.q_sp, *rates, fsw.thrust)
+        target = bus.attitude_target.latest
+        rates = target.rates or (0.0, 0.0, target.yaw_rate_ff)
+        mask = 0 if target.rates is not None else 0b11
+        return self.codec.mav.attitude_target_encode(bus.now // 1000, mask, target.q, *rates, target.thrust)
 
     def _position_target(self) -> MAVLinkMessage | None:
         """The setpoint the position controller flies (PX4 streams its trajectory setpoint)."""
-        fsw = self.fsw
-        sp = fsw.setpoint
-        if not fsw.commander.armed or not isinstance(sp, PositionSetpoint):
+        bus = self.bus
+        sp = bus.setpoint.latest
+        if not bus.vehicle_status.latest.armed or not isinstance(sp, PositionSetpoint):
             return None
         mask = 0
         for k, v in enumerate(sp.pos + sp.vel + sp.acc):
@@ -233,11 +233,11 @@ class Telemetry:
             mask |= YAW_RATE_IGNORE
         w = [0.0 if math.isnan(x) else x for x in sp.pos + sp.vel + sp.acc]
         return self.codec.mav.position_target_local_ned_encode(
-            fsw.now // 1000, mav.MAV_FRAME_LOCAL_NED, mask, w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8],
+            bus.now // 1000, mav.MAV_FRAME_LOCAL_NED, mask, w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8],
             0.0 if math.isnan(sp.yaw) else sp.yaw, 0.0 if math.isnan(sp.yaw_rate) else sp.yaw_rate)
 
     def _global_position(self) -> bytes | None:
-        s = self.fsw.state.latest
+        s = self.bus.vehicle_state.latest
         if s is None or not s.valid:
             return None
         hdg = int(round(math.degrees(s.yaw) % 360 * 100))
@@ -247,13 +247,13 @@ class Telemetry:
             int(round(self._relative_alt() * 1000)), _centi_i16(v[0]), _centi_i16(v[1]), _centi_i16(v[2]), hdg))
 
     def _local_position(self) -> MAVLinkMessage | None:
-        s = self.fsw.state.latest
+        s = self.bus.vehicle_state.latest
         if s is None or not s.valid:
             return None
         return self.codec.mav.local_position_ned_encode(s.time_usec // 1000, *s.pos, *s.vel)
 
     def _battery_status(self) -> MAVLinkMessage | None:
-        b = self.fsw.battery.latest
+        b = self.bus.battery.latest
         if b is None:
             return None
         cells = int(self.params["BAT1_N_CELLS"])
@@ -263,29 +263,34 @@ class Telemetry:
             int(b.consumed_mah), -1, int(round(b.remaining * 100)) if b.remaining >= 0 else -1, 0, b.warning)
 
     def _home_position(self) -> MAVLinkMessage | None:
-        h = self.fsw.home.latest
+        h = self.bus.home.latest
         if h is None:
             return None
         q = (math.cos(h.yaw / 2), 0.0, 0.0, math.sin(h.yaw / 2))
         return self.codec.mav.home_position_encode(
             int(round(h.lat * 1e7)), int(round(h.lon * 1e7)), int(round(h.alt * 1000)), *h.pos, q, 0.0, 0.0, 0.0,
-            self.fsw.now)
+            self.bus.now)
 
     def _altitude(self) -> MAVLinkMessage | None:
-        s = self.fsw.state.latest
+        s = self.bus.vehicle_state.latest
         if s is None:
             return None
         rel = self._relative_alt()
         return self.codec.mav.altitude_encode(s.time_usec, s.alt, s.alt, -s.pos[2], rel, rel, math.nan)
 
     def _vfr_hud(self) -> bytes | None:
-        s = self.fsw.state.latest
+        s = self.bus.vehicle_state.latest
         if s is None:
             return None
         ground = math.hypot(s.vel[0], s.vel[1])
-        throttle = int(round(min(max(self.fsw.thrust, 0.0), 1.0) * 100))
+        throttle = int(round(min(max(self._thrust(), 0.0), 1.0) * 100))
         return self.codec.wire_frame(VFR_HUD, VFR_HUD.struct.pack(
             ground, ground, s.alt, -s.vel[2], int(round(math.degrees(s.yaw) % 360)), throttle))
+
+    def _thrust(self) -> float:
+        """The collective asked of the rotors (0 while they do not turn)."""
+        bus = self.bus
+        return bus.attitude_target.latest.thrust if bus.spool.latest is Spool.FLYING else 0.0
 
     def _autopilot_version(self) -> MAVLinkMessage:
         caps = (mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE

@@ -5,7 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import Enum, IntEnum
 
+from fsw.core.bus import Topic
 from fsw.core.mavlink import mav
+from hil.contract import SensorStep
 
 Vec = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -64,6 +66,19 @@ class Battery:
         self.consumed_mah = consumed_mah
         self.remaining = remaining
         self.warning = warning
+
+
+@dataclass(slots=True)
+class EstimatorHealth:
+    """Each sensor flag: its data is fresh, at its rate, not stuck and passing its checks."""
+    gyro: bool = False
+    accel: bool = False
+    mag: bool = False
+    baro: bool = False
+    fix: bool = False
+    attitude: bool = False  # initialised and the gyro healthy: PX4 fails safe without it
+    altitude: bool = False  # the fix or the barometer fused within EKF2_NOAID_TOUT
+    position: bool = False  # the fix fused within EKF2_NOAID_TOUT (PX4's dead-reckoning limit)
 
 
 class LandedState(IntEnum):
@@ -167,3 +182,101 @@ class Status:
     landed: LandedState
     arming_state: str
     reasons: list[str] = field(default_factory=list)
+
+
+@dataclass(slots=True)
+class VehicleStatus:
+    """The commander's output (PX4 vehicle_status): what the vehicle is doing and may do."""
+    armed: bool
+    nav_state: NavState
+    terminated: bool
+    booting: bool  # the sensors are not ready yet (MAV_STATE_BOOT)
+    failsafe: bool  # a failsafe has taken control (MAV_STATE_CRITICAL)
+    prearm_ok: bool
+
+    def __init__(self, armed: bool, nav_state: NavState, terminated: bool, booting: bool, failsafe: bool,
+                 prearm_ok: bool) -> None:
+        self.armed = armed
+        self.nav_state = nav_state
+        self.terminated = terminated
+        self.booting = booting
+        self.failsafe = failsafe
+        self.prearm_ok = prearm_ok
+
+
+@dataclass(slots=True)
+class AttitudeTarget:
+    """What the attitude and rate loops are asked for (PX4 vehicle_attitude_setpoint, and
+    vehicle_rates_setpoint when the mode commands body rates)."""
+    q: Quat
+    thrust: float
+    yaw_rate_ff: float
+    rates: Vec | None  # body rates of a rate mode (ACRO, offboard rates): no attitude loop
+    vertical_thrust: float | None  # position-controlled modes: the vertical thrust to hold while tilting
+    vel_sp_z: float  # the vertical velocity asked for (the land detector's "not descending")
+
+    def __init__(self, q: Quat, thrust: float, yaw_rate_ff: float, rates: Vec | None, vertical_thrust: float | None,
+                 vel_sp_z: float) -> None:
+        self.q = q
+        self.thrust = thrust
+        self.yaw_rate_ff = yaw_rate_ff
+        self.rates = rates
+        self.vertical_thrust = vertical_thrust
+        self.vel_sp_z = vel_sp_z
+
+
+IDLE_TARGET = AttitudeTarget((1.0, 0.0, 0.0, 0.0), 0.0, 0.0, None, None, 0.0)
+
+
+class Spool(Enum):
+    """Whether the rotors turn (PX4's takeoff handling): disarmed, armed and idle on the ground
+    until the setpoint asks to climb, or flying."""
+    DISARMED = "disarmed"
+    GROUND_IDLE = "ground idle"
+    FLYING = "flying"
+
+
+@dataclass(slots=True)
+class FailureStatus:
+    """The failure detector's output (PX4 failure_detector_status)."""
+    attitude: bool
+    motor: bool
+
+
+Setpoint = PositionSetpoint | AttitudeSetpoint | RateSetpoint
+
+
+class CobotBus:
+    """Every topic of one Cobot's flight software, named as PX4's uORB topics where PX4 has one.
+    A module publishes the topics it owns and reads the others' latest values. Values are new
+    objects, except the estimator's health flags, which it updates in place every step."""
+
+    def __init__(self) -> None:
+        self.sensors: Topic[SensorStep | None] = Topic("sensor_combined", None)  # after failure injection
+        self.vehicle_state: Topic[VehicleState | None] = Topic("vehicle_local_position", None)
+        self.estimator_health: Topic[EstimatorHealth] = Topic("estimator_status_flags", EstimatorHealth())
+        self.battery: Topic[Battery | None] = Topic("battery_status", None)
+        self.home: Topic[Home | None] = Topic("home_position", None)
+        self.vehicle_status: Topic[VehicleStatus] = Topic(
+            "vehicle_status", VehicleStatus(False, NavState.AUTO_LOITER, False, True, False, False))
+        self.gcs_heartbeat: Topic[int] = Topic("telemetry_status", -1)  # time of the last GCS HEARTBEAT, -1 none
+        self.setpoint: Topic[Setpoint | None] = Topic("trajectory_setpoint", None)
+        self.nav_landing: Topic[bool] = Topic("navigator_landing", False)  # the flown auto mode is landing
+        self.mission_problem: Topic[str] = Topic("mission_result", "no mission")  # '' when it can be flown
+        self.spool: Topic[Spool] = Topic("takeoff_status", Spool.DISARMED)
+        self.attitude_target: Topic[AttitudeTarget] = Topic("vehicle_attitude_setpoint", IDLE_TARGET)
+        self.rates_setpoint: Topic[Vec] = Topic("vehicle_rates_setpoint", (0.0, 0.0, 0.0))
+        self.torque_setpoint: Topic[Vec] = Topic("vehicle_torque_setpoint", (0.0, 0.0, 0.0))
+        # per axis, the sign of a torque the last allocation could not give (0: none)
+        self.saturation: Topic[tuple[int, int, int]] = Topic("control_allocator_status", (0, 0, 0))
+        self.actuator_controls: Topic[list[float]] = Topic("actuator_motors", [])  # commanded
+        self.actuator_outputs: Topic[list[float]] = Topic("actuator_outputs", [])  # delivered (after injection)
+        self.failure: Topic[FailureStatus] = Topic("failure_detector_status", FailureStatus(False, False))
+        self.land_detected: Topic[bool] = Topic("vehicle_land_detected", True)
+        self.landed_state: Topic[LandedState] = Topic("landed_state", LandedState.ON_GROUND)
+
+    @property
+    def now(self) -> int:
+        """Simulation time of the step being flown (0 before the first)."""
+        s = self.sensors.latest
+        return s.time_usec if s is not None else 0

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fsw.cobot.control.allocation import Mixer, effectiveness, thrust_to_output
-from fsw.cobot.flight import rotors
+from fsw.cobot.control.allocation import rotors
 from fsw.cobot.params import ALL
 from fsw.core.params import ParamStore
 

@@ -5,7 +5,7 @@ import math
 import pytest
 
 from fsw.cobot.control.position import PositionController, attitude_from_thrust
-from fsw.cobot.flight import position_gains
+from fsw.cobot.control.position import position_gains
 from fsw.core.rotation import q_rotate, q_to_euler
 
 NAN = float("nan")

@@ -3,7 +3,7 @@
 import pytest
 
 from fsw.cobot.control.rate import I_FADE_RATE, RateController, RateGains
-from fsw.cobot.flight import rate_gains
+from fsw.cobot.control.rate import rate_gains
 from fsw.cobot.params import ALL
 from fsw.core.params import ParamStore
 

@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from fsw.cobot.topics import LandedState, NavState
+from fsw.cobot.topics import LandedState, NavState, Spool
 from fsw.core.rotation import q_rotate, q_to_euler
 from tests.closed_loop import ClosedLoop
 
@@ -38,7 +38,7 @@ def test_on_the_ground_disarmed_motors_off(cl):
     assert not cl.fsw.commander.armed
     assert cl.fsw.controls == [0.0] * 4
     assert abs(cl.altitude) < 0.05  # spawned 1 cm above the ground, it settles onto it
-    assert cl.fsw.landed_state.latest is LandedState.ON_GROUND
+    assert cl.fsw.bus.landed_state.latest is LandedState.ON_GROUND
 
 
 def test_takeoff_settles_at_mis_takeoff_alt_and_stays_level(cl):
@@ -59,7 +59,7 @@ def test_takeoff_settles_at_mis_takeoff_alt_and_stays_level(cl):
     cl.run(5.0, until=sample)
     assert worst_alt < 0.3
     assert worst_att < 0.05
-    assert cl.fsw.landed_state.latest is LandedState.IN_AIR
+    assert cl.fsw.bus.landed_state.latest is LandedState.IN_AIR
     # horizontal position held over the takeoff point
     assert math.hypot(*cl.fsw.state.latest.pos[:2]) < 0.3
 
@@ -134,4 +134,45 @@ def test_arming_refused_in_land_mode_in_the_loop(cl):
     answer = cmd.request_arm(cl.time_usec)
     assert not answer.ok and "not armable" in answer.reason
     cl.run(1.0)
+    assert cl.fsw.controls == [0.0] * 4
+
+
+# --- the topology: modules on the bus, one schedule table ---------------------------------------
+def test_the_schedule_runs_the_modules_in_data_flow_order_at_their_rates(cl):
+    assert cl.fsw.schedule.table() == [
+        ("sensor_injection", 250.0), ("estimator", 250.0), ("battery_status", 250.0), ("commander", 50.0),
+        ("flight_mode_manager", 50.0), ("takeoff", 250.0), ("position_control", 50.0), ("attitude_control", 250.0),
+        ("rate_control", 250.0), ("control_allocator", 250.0), ("output_injection", 250.0),
+        ("failure_detector", 250.0), ("land_detector", 250.0)]
+
+
+def off_divider(cl):
+    """Step until the next step is not one on which the 50 Hz modules run anyway."""
+    cl.run(10.0, until=lambda: cl.fsw.schedule.steps % 5 == 2)
+
+
+def test_a_mode_switch_is_flown_from_the_next_step_not_the_next_50_hz_one(cl):
+    take_off(cl)
+    off_divider(cl)
+    assert cl.fsw.commander.request_mode(NavState.AUTO_LAND).ok
+    cl.step()
+    assert cl.fsw.navigator.mode is NavState.AUTO_LAND  # vehicle_status woke the flight modes
+    assert cl.fsw.bus.nav_landing.latest
+
+
+def test_arming_sets_home_at_the_next_step(cl):
+    cl.run(2.0)
+    home = cl.fsw.home.latest
+    off_divider(cl)
+    assert cl.fsw.commander.request_arm(cl.time_usec).ok
+    cl.step()
+    assert cl.fsw.home.latest is not home  # PX4 sets home where it arms; the commander woke for it
+
+
+def test_touchdown_idles_the_attitude_target_in_the_same_step(cl):
+    take_off(cl)
+    assert cl.fsw.commander.request_mode(NavState.AUTO_LAND).ok
+    bus = cl.fsw.bus
+    assert cl.run(60.0, until=lambda: bus.spool.latest is Spool.GROUND_IDLE)
+    assert bus.attitude_target.latest.thrust == 0.0  # takeoff_status woke the position control
     assert cl.fsw.controls == [0.0] * 4

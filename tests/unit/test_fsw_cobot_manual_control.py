@@ -5,7 +5,7 @@ import math
 import pytest
 
 from fsw.cobot.control.position import PositionController
-from fsw.cobot.flight import position_gains
+from fsw.cobot.control.position import position_gains
 from fsw.cobot.manual_control import (INT16_MAX, ManualFlight, ManualInput, Sticks, deadzone, expo, expo_deadzone,
                                       sticks_from_manual_control, superexpo)
 from fsw.cobot.topics import AttitudeSetpoint, NavState, PositionSetpoint, RateSetpoint, VehicleState

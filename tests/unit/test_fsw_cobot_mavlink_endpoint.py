@@ -390,9 +390,9 @@ def test_reposition_command_int_relative_moves_the_loiter_goal(flying):
     assert math.dist(nav.goal_xy, (home.pos[0] + 6.0, home.pos[1] - 4.0)) < 0.02
     assert nav.goal_z == pytest.approx(home.pos[2] - 4.0, abs=0.01)
     assert nav.yaw == pytest.approx(0.5) and nav.cruise_override == pytest.approx(1.2)
-    start = flying.fsw.setpoint.pos
+    start = flying.fsw.bus.setpoint.latest.pos
     flying.step(100)  # the setpoint ramps toward the new goal
-    moved = [flying.fsw.setpoint.pos[k] - start[k] for k in range(2)]
+    moved = [flying.fsw.bus.setpoint.latest.pos[k] - start[k] for k in range(2)]
     toward = [nav.goal_xy[k] - start[k] for k in range(2)]
     assert math.hypot(*moved) > 0.02
     assert (moved[0] * toward[0] + moved[1] * toward[1]) / (math.hypot(*moved) * math.hypot(*toward)) > 0.95
@@ -511,7 +511,7 @@ def test_mission_upload_reaches_the_navigator_and_the_streams(ground):
     assert upload(ground, items).type == mav.MAV_MISSION_ACCEPTED
     fsw = ground.fsw
     assert fsw.navigator.mission.items == items
-    assert fsw.mission_problem == "" and fsw.commander.cond.mission
+    assert fsw.bus.mission_problem.latest == "" and fsw.commander.cond.mission
     streamed = of(ground.run(300), MISSION_CURRENT)  # 1.2 s: MISSION_CURRENT comes once a second
     assert streamed
     mc = streamed[-1]
@@ -526,7 +526,7 @@ def test_mission_current_without_a_mission(ground):
 def test_mission_too_far_is_stored_but_not_flyable(ground):
     ground.params.set("MIS_DIST_1WP", 50.0)
     assert upload(ground, mission_items(ground.home, far=100.0)).type == mav.MAV_MISSION_ACCEPTED
-    assert ground.fsw.mission_problem == "first waypoint too far from home (103 m)"
+    assert ground.fsw.bus.mission_problem.latest == "first waypoint too far from home (103 m)"
     msgs = ground.long(mav.MAV_CMD_DO_SET_MODE, CUSTOM, 4, 4)
     assert answer(msgs).result == RESULT_TEMPORARILY_REJECTED
     assert refusals(msgs) == ["Mode change denied: AUTO_MISSION: no valid mission"]
@@ -680,7 +680,7 @@ def test_targets_only_while_armed(ground):
 
 def test_request_position_and_attitude_target_while_armed(flying):
     fsw = flying.fsw
-    sp = fsw.setpoint
+    sp = fsw.bus.setpoint.latest
     assert isinstance(sp, PositionSetpoint)
     msgs = flying.long(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED)
     assert answer(msgs).result == RESULT_ACCEPTED
@@ -693,8 +693,8 @@ def test_request_position_and_attitude_target_while_armed(flying):
     assert answer(msgs).result == RESULT_ACCEPTED
     (at,) = of(msgs, mav.MAVLINK_MSG_ID_ATTITUDE_TARGET)
     assert at.type_mask == 0b011  # attitude and a yaw-rate feed-forward
-    assert at.thrust == pytest.approx(fsw.thrust, abs=1e-6) and 0.0 < at.thrust < 1.0
-    assert tuple(at.q) == pytest.approx(fsw.q_sp, abs=1e-6)
+    assert at.thrust == pytest.approx(fsw.bus.attitude_target.latest.thrust, abs=1e-6) and 0.0 < at.thrust < 1.0
+    assert tuple(at.q) == pytest.approx(fsw.bus.attitude_target.latest.q, abs=1e-6)
 
 
 def test_armed_streams_carry_the_targets(flying):
@@ -708,13 +708,13 @@ def test_armed_streams_carry_the_targets(flying):
 
 def test_gcs_heartbeat_updates_the_data_link(ground):
     fsw = ground.fsw
-    assert fsw.last_gcs_heartbeat is None
+    assert fsw.bus.gcs_heartbeat.latest == -1
     hb = ground.m.heartbeat_encode(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE)
     assert ground.send(hb) == []
-    assert fsw.last_gcs_heartbeat == fsw.now > 0
+    assert fsw.bus.gcs_heartbeat.latest == fsw.now > 0
     ground.step(10)
     ground.send(hb)
-    assert fsw.last_gcs_heartbeat == fsw.now
+    assert fsw.bus.gcs_heartbeat.latest == fsw.now
 
 
 @pytest.mark.parametrize("source,vehicle_type", [
@@ -725,7 +725,7 @@ def test_gcs_heartbeat_updates_the_data_link(ground):
 def test_other_heartbeats_do_not_count(ground, source, vehicle_type):
     hb = ground.m.heartbeat_encode(vehicle_type, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE)
     assert ground.send(hb, codec=Codec(*source)) == []
-    assert ground.fsw.last_gcs_heartbeat is None
+    assert ground.fsw.bus.gcs_heartbeat.latest == -1
 
 
 # --- MANUAL_CONTROL and offboard setpoints -----------------------------------------------------

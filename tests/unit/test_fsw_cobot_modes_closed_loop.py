@@ -56,7 +56,7 @@ def test_mission_from_the_ground_reaches_every_item_and_lands(cl):
         waypoint(2, x + 4, y + 4, 4.0, home=home),
         waypoint(3, x, y, 3.0, command=mav.MAV_CMD_NAV_LAND, home=home),
     ]
-    fsw.load_mission(items, 0, True)
+    fsw.modes.load_mission(items, 0, True)
     arm(cl, NavState.AUTO_MISSION)
     reached = []
 
@@ -81,7 +81,7 @@ def test_mission_do_jump_repeats(cl):
         waypoint(1, x, y, 2.5, home=home),
         MissionItem(2, mav.MAV_FRAME_MISSION, mav.MAV_CMD_DO_JUMP, 0, 1, 0, 1, 0, 0, 0, 0, 0),
     ]
-    fsw.load_mission(items, 0, True)
+    fsw.modes.load_mission(items, 0, True)
     assert fsw.commander.request_mode(NavState.AUTO_MISSION).ok
     reached = []
     assert cl.run(60.0, until=lambda: reached.extend(fsw.navigator.mission.drain_reached()) or fsw.navigator.mission.finished)
@@ -99,7 +99,7 @@ def test_comm_chain_flies_into_the_lava_tube_clear_of_its_walls(cl):
     take_off(cl)
     east, north, _ = cave.world(0.0)
     lat, lon, _ = SOTRA_PATERA.to_global(north, east, 0.0)
-    assert fsw.comm_chain(lat, lon, 2, 55.0, 1.75, cave.heading, 15.0).ok
+    assert fsw.modes.comm_chain(lat, lon, 2, 55.0, 1.75, cave.heading, 15.0).ok
     held = cave.world(40.0)
     widest, low, high, gap = 0.0, math.inf, 0.0, math.inf
 

@@ -45,7 +45,7 @@ def test_rotor_layout_matches_report(af, params):
     c = params["SIM_ARM_C"]
     assert af.rotor_xy == ((-c, c), (-c, -c), (c, -c), (c, c))
     assert af.spin == (-1, 1, -1, 1)
-    from fsw.cobot.flight import rotors
+    from fsw.cobot.control.allocation import rotors
     from fsw.cobot.params import ALL as FSW
     for (x, y, km), (ax, ay), spin in zip(rotors(ParamStore(FSW)), af.rotor_xy, af.spin):
         assert (x, y) == pytest.approx((ax, ay))

@@ -13,8 +13,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from fsw.core.params import ParamSpec, ParamStore, fparam, iparam
 
 Rotor = tuple[float, float, float]  # x, y (FRD, m), moment coefficient (signed)
+
+
+def rotors(p: ParamStore) -> list[Rotor]:
+    """The rotor geometry CA_ROTORn_*, as many rotors as it declares."""
+    count = sum(1 for name in p.names() if name.startswith("CA_ROTOR") and name.endswith("_PX"))
+    return [(p[f"CA_ROTOR{i}_PX"], p[f"CA_ROTOR{i}_PY"], p[f"CA_ROTOR{i}_KM"]) for i in range(count)]
 
 
 def effectiveness(rotors: list[Rotor]) -> np.ndarray:
@@ -42,7 +49,7 @@ class Mixer:
         if abs(np.linalg.det(b)) < 1e-9:
             raise ValueError("rotor geometry gives a singular effectiveness matrix")
         inv = np.linalg.inv(b)
-        self._n = len(rotors)
+        self.motors = len(rotors)
         self._thrust = [float(v) for v in inv[:, 0]]
         self._roll = [float(v) for v in inv[:, 1]]
         self._pitch = [float(v) for v in inv[:, 2]]
@@ -50,7 +57,7 @@ class Mixer:
 
     def mix(self, thrust: float, roll: float, pitch: float, yaw: float) -> list[float]:
         """Normalized thrust per rotor, each in [0, 1]."""
-        n = self._n
+        n = self.motors
         rp_cut = False
         t = [thrust * self._thrust[i] + roll * self._roll[i] + pitch * self._pitch[i] for i in range(n)]
         lo, hi = min(t), max(t)
@@ -87,3 +94,21 @@ def _sign(x: float) -> int:
 
 def thrust_to_output(thrust: float) -> float:
     return math.sqrt(max(thrust, 0.0))
+
+
+PARAMS: list[ParamSpec] = [
+    # Control allocation geometry (PX4 CA_ROTORn_*), FRD, numbered as the report's matrix M.
+    fparam("CA_ROTOR0_PX", -0.1, -1.0, 1.0, "m", "Rotor 1 position x (rear right)"),
+    fparam("CA_ROTOR0_PY", 0.1, -1.0, 1.0, "m", "Rotor 1 position y"),
+    fparam("CA_ROTOR0_KM", -0.0102, -1.0, 1.0, "m", "Rotor 1 moment coefficient k_tau (sign: spin direction)"),
+    fparam("CA_ROTOR1_PX", -0.1, -1.0, 1.0, "m", "Rotor 2 position x (rear left)"),
+    fparam("CA_ROTOR1_PY", -0.1, -1.0, 1.0, "m", "Rotor 2 position y"),
+    fparam("CA_ROTOR1_KM", 0.0102, -1.0, 1.0, "m", "Rotor 2 moment coefficient"),
+    fparam("CA_ROTOR2_PX", 0.1, -1.0, 1.0, "m", "Rotor 3 position x (front left)"),
+    fparam("CA_ROTOR2_PY", -0.1, -1.0, 1.0, "m", "Rotor 3 position y"),
+    fparam("CA_ROTOR2_KM", -0.0102, -1.0, 1.0, "m", "Rotor 3 moment coefficient"),
+    fparam("CA_ROTOR3_PX", 0.1, -1.0, 1.0, "m", "Rotor 4 position x (front right)"),
+    fparam("CA_ROTOR3_PY", 0.1, -1.0, 1.0, "m", "Rotor 4 position y"),
+    fparam("CA_ROTOR3_KM", 0.0102, -1.0, 1.0, "m", "Rotor 4 moment coefficient"),
+    iparam("MC_AIRMODE", 0, 0, 1, "", "Airmode: raise the collective to keep roll/pitch torque (PX4 default off)"),
+]

@@ -8,9 +8,15 @@ from __future__ import annotations
 
 import math
 
+from fsw.core.params import ParamSpec, ParamStore, fparam
 from fsw.core.rotation import Quat, Vec, q_conj, q_from_two_vectors, q_mul, q_rotate
 
 Z: Vec = (0.0, 0.0, 1.0)
+
+
+def attitude_controller(p: ParamStore) -> "AttitudeController":
+    rate_max = (math.radians(p["MC_ROLLRATE_MAX"]), math.radians(p["MC_PITCHRATE_MAX"]), math.radians(p["MC_YAWRATE_MAX"]))
+    return AttitudeController((p["MC_ROLL_P"], p["MC_PITCH_P"], p["MC_YAW_P"]), p["MC_YAW_WEIGHT"], rate_max)
 
 
 def _canonical(q: Quat) -> Quat:
@@ -46,3 +52,14 @@ class AttitudeController:
         lim = self.rate_max
         return (min(max(rates[0], -lim[0]), lim[0]), min(max(rates[1], -lim[1]), lim[1]),
                 min(max(rates[2], -lim[2]), lim[2]))
+
+
+PARAMS: list[ParamSpec] = [
+    fparam("MC_ROLL_P", 6.5, 0.0, 20.0, "1/s", "Roll angle P gain (PX4 default)"),
+    fparam("MC_PITCH_P", 6.5, 0.0, 20.0, "1/s", "Pitch angle P gain"),
+    fparam("MC_YAW_P", 2.8, 0.0, 10.0, "1/s", "Yaw angle P gain"),
+    fparam("MC_YAW_WEIGHT", 0.4, 0.0, 1.0, "", "Yaw weight in the attitude error"),
+    fparam("MC_ROLLRATE_MAX", 220.0, 0.0, 1800.0, "deg/s", "Max roll rate"),
+    fparam("MC_PITCHRATE_MAX", 220.0, 0.0, 1800.0, "deg/s", "Max pitch rate"),
+    fparam("MC_YAWRATE_MAX", 100.0, 0.0, 1800.0, "deg/s", "Max yaw rate"),
+]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from fsw.core.params import ParamSpec, ParamStore, fparam
 from fsw.core.rotation import Quat, Vec, cross, normalize, q_from_axes
 
 NAN = float("nan")
@@ -47,6 +48,18 @@ class PositionOutput:
         self.thrust = thrust
         self.vel_sp = vel_sp
         self.acc_sp = acc_sp
+
+
+def position_gains(p: ParamStore) -> PositionGains:
+    return PositionGains(
+        pos_p=(p["MPC_XY_P"], p["MPC_XY_P"], p["MPC_Z_P"]),
+        vel_p=(p["MPC_XY_VEL_P_ACC"], p["MPC_XY_VEL_P_ACC"], p["MPC_Z_VEL_P_ACC"]),
+        vel_i=(p["MPC_XY_VEL_I_ACC"], p["MPC_XY_VEL_I_ACC"], p["MPC_Z_VEL_I_ACC"]),
+        vel_d=(p["MPC_XY_VEL_D_ACC"], p["MPC_XY_VEL_D_ACC"], p["MPC_Z_VEL_D_ACC"]),
+        vel_max_xy=p["MPC_XY_VEL_MAX"], vel_max_up=p["MPC_Z_VEL_MAX_UP"], vel_max_down=p["MPC_Z_VEL_MAX_DN"],
+        tilt_max=math.radians(p["MPC_TILTMAX_AIR"]), hover_thrust=p["MPC_THR_HOVER"],
+        thr_min=p["MPC_THR_MIN"], thr_max=p["MPC_THR_MAX"], gravity=p["SS_GRAVITY"],
+    )
 
 
 class PositionController:
@@ -142,3 +155,31 @@ def attitude_from_thrust(body_z: Vec, yaw: float) -> Quat:
     x = normalize(x)
     y = cross(body_z, x)
     return q_from_axes(x, y, body_z)
+
+
+PARAMS: list[ParamSpec] = [
+    fparam("MPC_XY_P", 0.95, 0.0, 5.0, "1/s", "Horizontal position P gain (PX4 default)"),
+    fparam("MPC_Z_P", 1.0, 0.0, 5.0, "1/s", "Vertical position P gain (PX4 default)"),
+    # Titan's low gravity limits horizontal acceleration to g tan(tilt): gains scaled down.
+    fparam("MPC_XY_VEL_P_ACC", 0.9, 0.0, 10.0, "1/s", "Horizontal velocity P gain (acceleration per velocity error)"),
+    fparam("MPC_XY_VEL_I_ACC", 0.2, 0.0, 10.0, "1/s^2", "Horizontal velocity I gain"),
+    fparam("MPC_XY_VEL_D_ACC", 0.1, 0.0, 2.0, "", "Horizontal velocity D gain"),
+    fparam("MPC_Z_VEL_P_ACC", 2.0, 0.0, 15.0, "1/s", "Vertical velocity P gain"),
+    fparam("MPC_Z_VEL_I_ACC", 1.0, 0.0, 10.0, "1/s^2", "Vertical velocity I gain"),
+    fparam("MPC_Z_VEL_D_ACC", 0.0, 0.0, 2.0, "", "Vertical velocity D gain"),
+    fparam("MPC_XY_VEL_MAX", 3.0, 0.0, 20.0, "m/s", "Max horizontal velocity"),
+    fparam("MPC_XY_CRUISE", 1.7, 0.0, 20.0, "m/s", "Cruise speed of auto modes (report's optimal 1.7 m/s)"),
+    fparam("MPC_Z_VEL_MAX_UP", 2.0, 0.1, 8.0, "m/s", "Max climb rate"),
+    fparam("MPC_Z_VEL_MAX_DN", 1.0, 0.1, 4.0, "m/s", "Max descent rate"),
+    fparam("MPC_ACC_HOR", 0.8, 0.1, 10.0, "m/s^2", "Horizontal acceleration of auto setpoints"),
+    fparam("MPC_ACC_UP_MAX", 1.5, 0.1, 10.0, "m/s^2", "Max upward acceleration of auto setpoints"),
+    fparam("MPC_ACC_DOWN_MAX", 0.8, 0.1, 10.0, "m/s^2", "Max downward acceleration of auto setpoints"),
+    fparam("MPC_TILTMAX_AIR", 35.0, 5.0, 89.0, "deg", "Max tilt in the air"),
+    fparam("MPC_THR_HOVER", 0.0068, 0.0001, 0.8, "", "Normalized collective thrust at hover (baseline Cobot on Titan, full battery)"),
+    fparam("MPC_THR_MIN", 0.0005, 0.0, 0.5, "", "Min collective thrust in the air"),
+    fparam("MPC_THR_MAX", 0.5, 0.0, 1.0, "", "Max collective thrust"),
+    fparam("MPC_TKO_SPEED", 1.0, 0.1, 5.0, "m/s", "Takeoff climb rate"),
+    fparam("MPC_LAND_SPEED", 0.5, 0.1, 5.0, "m/s", "Landing descent rate"),
+    fparam("MPC_LAND_ALT1", 5.0, 0.0, 122.0, "m", "Below this height, descend at MPC_LAND_SPEED"),
+    fparam("SS_GRAVITY", 1.352, 0.1, 30.0, "m/s^2", "Local gravity the controllers assume (Titan)"),
+]

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from fsw.core.params import ParamSpec, ParamStore, fparam
+
 Vec = tuple[float, float, float]
 
 I_FADE_RATE = math.radians(400.0)  # PX4: the I gain fades out toward this rate error
@@ -21,6 +23,20 @@ class RateGains:
     i: Vec
     d: Vec
     int_lim: Vec
+
+
+def per_axis(p: ParamStore, name: str) -> Vec:
+    """The roll, pitch and yaw parameters of a pattern such as "MC_{}RATE_P"."""
+    return float(p[name.format("ROLL")]), float(p[name.format("PITCH")]), float(p[name.format("YAW")])
+
+
+def rate_gains(p: ParamStore) -> RateGains:
+    return RateGains(
+        p=per_axis(p, "MC_{}RATE_P"),
+        i=per_axis(p, "MC_{}RATE_I"),
+        d=per_axis(p, "MC_{}RATE_D"),
+        int_lim=(p["MC_RR_INT_LIM"], p["MC_PR_INT_LIM"], p["MC_YR_INT_LIM"]),
+    )
 
 
 class RateController:
@@ -54,3 +70,20 @@ class RateController:
             fade = max(0.0, 1.0 - (e / I_FADE_RATE) ** 2)
             self.integral[k] = min(max(self.integral[k] + fade * i * ei * dt, -lim), lim)
         return p * e + self.integral[k] - d * change / dt
+
+
+PARAMS: list[ParamSpec] = [
+    # Rate loop: with T/W near 50 the torque per unit output is about 4x PX4's reference quad.
+    fparam("MC_ROLLRATE_P", 0.04, 0.0, 1.0, "", "Roll rate P gain (normalized torque per rad/s)"),
+    fparam("MC_ROLLRATE_I", 0.04, 0.0, 1.0, "", "Roll rate I gain"),
+    fparam("MC_ROLLRATE_D", 0.0006, 0.0, 0.1, "", "Roll rate D gain"),
+    fparam("MC_PITCHRATE_P", 0.04, 0.0, 1.0, "", "Pitch rate P gain"),
+    fparam("MC_PITCHRATE_I", 0.04, 0.0, 1.0, "", "Pitch rate I gain"),
+    fparam("MC_PITCHRATE_D", 0.0006, 0.0, 0.1, "", "Pitch rate D gain"),
+    fparam("MC_YAWRATE_P", 0.2, 0.0, 5.0, "", "Yaw rate P gain"),
+    fparam("MC_YAWRATE_I", 0.1, 0.0, 5.0, "", "Yaw rate I gain"),
+    fparam("MC_YAWRATE_D", 0.0, 0.0, 1.0, "", "Yaw rate D gain"),
+    fparam("MC_RR_INT_LIM", 0.3, 0.0, 1.0, "", "Roll rate integrator limit"),
+    fparam("MC_PR_INT_LIM", 0.3, 0.0, 1.0, "", "Pitch rate integrator limit"),
+    fparam("MC_YR_INT_LIM", 0.3, 0.0, 1.0, "", "Yaw rate integrator limit"),
+]
