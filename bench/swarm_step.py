@@ -1,7 +1,7 @@
 """CPU per Cobot-step of the swarm's own work, in one process, with no transport.
 
-The simulator's per-step work (sense, HIL encode and batch, actuator decode, forces, pybullet, the
-propagation table), a Cobot host stepping N Cobots (HIL decode, flight software, HIL encode) and
+The simulator's per-step work (sense, HIL encode and batch, actuator decode, forces, docking faces,
+pybullet, the propagation table), a Cobot host stepping N Cobots (HIL decode, flight software, HIL encode) and
 its after-step work (radio, telemetry, logs), and the homebase's radio node on the same air: what
 `launch` runs, without Zenoh between the pieces. It shows where a step's CPU goes and what the
 process model adds on top (compare with `bench/lockstep_rtf.py`). `--profile` prints the top of
@@ -26,6 +26,8 @@ from fsw.cobot.host import CobotHost
 from hil.contract import actuator_answers, encode_batch, encode_step
 from sim_bridge.airframe import Airframe
 from sim_bridge.bridge import spawn_point
+from sim_bridge.docking import Docking
+from sim_bridge.pem import PemSpec
 from sim_bridge.params import ALL as SIM_PARAMS
 from sim_bridge.radio_links import RadioLinks
 from sim_bridge.radio_model import RadioModel, encode_link_frames, node_shares
@@ -49,6 +51,7 @@ class InProcessSwarm:
             self.vehicles[sysid] = SimVehicle(sysid, self.world, af, p, origin, (east, north, z), 1.0)
         antenna = (0.0, 0.0, scene.terrain.height_at(0.0, 0.0) + p["SIM_RADIO_HB_H"])
         self.radio = RadioLinks(self.world, RadioModel(p), scene.cave, antenna, af.size[2] / 2)
+        self.docking = Docking(self.world, PemSpec(), af.size[2] / 2)
         self.links_period_usec = int(round(p["SIM_RADIO_PERIOD"] * 1e6))
         self.codec = Codec(250, 0)
         self.host = CobotHost(list(self.vehicles))
@@ -75,6 +78,7 @@ class InProcessSwarm:
         if self.time_usec >= self._next_links:
             self._next_links += self.links_period_usec
             self._publish_links()
+        self.docking.step(self.vehicles)
         self.world.step()
         t3 = clock()
         self.host.after_step()

@@ -1,9 +1,14 @@
 """The HIL contract PX4 uses with its simulators, as plain data and MAVLink frames.
 
 One simulation step for one vehicle is a datagram of MAVLink frames: HIL_SENSOR (IMU, baro, mag),
-HIL_STATE_QUATERNION (ground truth), HIL_GPS when a navigation fix is due, and BATTERY_STATUS
-(the power module's voltage and current). The vehicle answers with HIL_ACTUATOR_CONTROLS
-carrying the same `time_usec`, which is how the lockstep barrier matches answers to steps.
+HIL_STATE_QUATERNION (ground truth), HIL_GPS when a navigation fix is due, BATTERY_STATUS
+(the power module's voltage and current), and the dialect's SS_DOCK_SENSE while another Cobot's
+docking face is within the magnets' reach or docked (the funnels' contact switches, the magnets'
+Hall sensors, the dock's load cell). The vehicle answers with HIL_ACTUATOR_CONTROLS carrying the
+same `time_usec`, which is how the lockstep barrier matches answers to steps: controls 1-4 are
+the motors (negative: spinning backwards, as a reversible ESC runs them), control 9 (index
+PEM_CHANNEL) the docking magnets' power (1 powered: released; 0 holding), as PX4 drives a
+gripper from an auxiliary output.
 Units follow MAVLink on the wire and SI (NED/FRD) in the dataclasses.
 
 The contract is per vehicle; the transport batches it per host process. Sim -> host, one message
@@ -28,6 +33,7 @@ G_EARTH = 9.80665  # MAVLink's mG unit is defined on standard gravity
 _SENSOR_FIELDS: Final = 0b111 | 0b111000 | 0b111000000 | 0x200 | 0x800 | 0x1000
 ACTUATOR_FLAG_LOCKSTEP: Final[int] = mav.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 NUM_CONTROLS: Final = 16
+PEM_CHANNEL: Final = 8
 _ARMED: Final[int] = mav.MAV_MODE_FLAG_SAFETY_ARMED
 Vec3 = tuple[float, float, float]
 
@@ -107,20 +113,44 @@ class BatteryReading:
 
 
 @dataclass(slots=True)
+class DockSense:
+    """What the docking face's sensors read (SS_DOCK_SENSE)."""
+    gap: float  # m to the nearest facing face
+    lateral: float  # m
+    angle: float  # rad
+    joint_force: float  # N on the dock, positive pulling apart; NaN when not latched
+    partner: int  # system id of the Cobot whose face it is
+    contact: bool
+    latched: int  # magnets holding a seated dock
+
+    def __init__(self, gap: float, lateral: float, angle: float, joint_force: float, partner: int, contact: bool,
+                 latched: int) -> None:
+        self.gap = gap
+        self.lateral = lateral
+        self.angle = angle
+        self.joint_force = joint_force
+        self.partner = partner
+        self.contact = contact
+        self.latched = latched
+
+
+@dataclass(slots=True)
 class SensorStep:
     time_usec: int
     imu: ImuSample
     truth: TruthState
     fix: NavFix | None
     battery: BatteryReading | None
+    dock: DockSense | None
 
     def __init__(self, time_usec: int, imu: ImuSample, truth: TruthState, fix: NavFix | None,
-                 battery: BatteryReading | None) -> None:
+                 battery: BatteryReading | None, dock: DockSense | None = None) -> None:
         self.time_usec = time_usec
         self.imu = imu
         self.truth = truth
         self.fix = fix
         self.battery = battery
+        self.dock = dock
 
 
 # The lockstep's messages, read and written straight from and to their wire tuples: a HIL
@@ -140,6 +170,8 @@ BATTERY = WireFormat(mav.MAVLink_battery_status_message).require_order(
     "type", "battery_remaining", "time_remaining", "charge_state", "voltages_ext", "mode", "fault_bitmask")
 HIL_ACTUATORS = WireFormat(mav.MAVLink_hil_actuator_controls_message).require_order(
     "time_usec", "flags", "controls", "mode")
+DOCK_SENSE = WireFormat(mav.MAVLink_ss_dock_sense_message).require_order(
+    "time_usec", "gap", "lateral", "angle", "joint_force", "partner", "contact", "latched")
 # The wire tuples as the code reads them, in the order checked above: typed, they unpack into
 # native floats and ints (compiled, a lookup of a field's index by name costs more than the field).
 _SensorWire = tuple[int, float, float, float, float, float, float, float, float, float, float, float, float, float,
@@ -147,11 +179,13 @@ _SensorWire = tuple[int, float, float, float, float, float, float, float, float,
 _StateWire = tuple[int, float, float, float, float, float, float, float, int, int, int, int, int, int, int, int,
                    int, int, int]
 _GpsWire = tuple[int, int, int, int, int, int, int, int, int, int, int, int, int, int, int]
+_DockWire = tuple[int, float, float, float, float, int, int, int]
 _SENSOR_ID: Final = HIL_SENSOR.id
 _STATE_ID: Final = HIL_STATE.id
 _GPS_ID: Final = HIL_GPS.id
 _BATTERY_ID: Final = BATTERY.id
 _ACTUATORS_ID: Final = HIL_ACTUATORS.id
+_DOCK_ID: Final = DOCK_SENSE.id
 _BATTERY_VOLTAGE: Final = BATTERY.at["voltages"]  # of the first cell field: the pack's voltage
 _BATTERY_CURRENT: Final = BATTERY.at["current_battery"]
 _BATTERY_TEMPERATURE: Final = BATTERY.at["temperature"]
@@ -188,6 +222,10 @@ def encode_step(codec: Codec, step: SensorStep) -> bytes:
             -1, -1, int(bat.temperature_c * 100), _clamp_u16(bat.voltage_v * 1000), *_UNUSED_CELLS,
             _clamp_i16(bat.current_a * 100), 0, mav.MAV_BATTERY_FUNCTION_ALL, mav.MAV_BATTERY_TYPE_LION, -1, 0, 0,
             *_NO_EXT_CELLS, 0, 0))
+    dock = step.dock
+    if dock is not None:
+        frames += codec.wire_frame(DOCK_SENSE, DOCK_SENSE.struct.pack(
+            t, dock.gap, dock.lateral, dock.angle, dock.joint_force, dock.partner, int(dock.contact), dock.latched))
     return frames
 
 
@@ -199,7 +237,7 @@ def step_frames(datagram: bytes) -> dict[int, Frame]:
 def decode_step(datagram: bytes) -> SensorStep | None:
     """The step carried by one datagram, or None when it lacks HIL_SENSOR or ground truth (or they
     disagree on the time). The last frame of each message counts."""
-    sensor = state = gps = bat = None
+    sensor = state = gps = bat = dock_frame = None
     for frame in split_frames(datagram)[0]:
         msg_id = frame.msg_id
         if msg_id == _SENSOR_ID:
@@ -210,6 +248,8 @@ def decode_step(datagram: bytes) -> SensorStep | None:
             gps = frame
         elif msg_id == _BATTERY_ID:
             bat = frame
+        elif msg_id == _DOCK_ID:
+            dock_frame = frame
     if sensor is None or state is None:
         return None
     s: _SensorWire = cast(_SensorWire, HIL_SENSOR.values(sensor.payload))
@@ -231,11 +271,18 @@ def decode_step(datagram: bytes) -> SensorStep | None:
     if bat is not None:
         b = BATTERY.values(bat.payload)
         battery = BatteryReading(b[_BATTERY_VOLTAGE] * 1e-3, b[_BATTERY_CURRENT] * 0.01, b[_BATTERY_TEMPERATURE] * 0.01)
-    return SensorStep(time_usec, imu, truth, fix, battery)
+    dock = None
+    if dock_frame is not None:
+        d: _DockWire = cast(_DockWire, DOCK_SENSE.values(dock_frame.payload))
+        if d[0] == time_usec:
+            dock = DockSense(d[1], d[2], d[3], d[4], d[5], bool(d[6]), d[7])
+    return SensorStep(time_usec, imu, truth, fix, battery, dock)
 
 
-def encode_actuators(codec: Codec, time_usec: int, controls: list[float], armed: bool) -> bytes:
+def encode_actuators(codec: Codec, time_usec: int, controls: list[float], armed: bool, pem_powered: bool = False) -> bytes:
     padded = list(controls) + [0.0] * (NUM_CONTROLS - len(controls))
+    if pem_powered:
+        padded[PEM_CHANNEL] = 1.0
     mode = mav.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0
     return codec.wire_frame(HIL_ACTUATORS, HIL_ACTUATORS.struct.pack(time_usec, ACTUATOR_FLAG_LOCKSTEP, *padded, mode))
 

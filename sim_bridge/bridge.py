@@ -6,7 +6,8 @@ hosts step, publish every
 SIM_RADIO_PERIOD the propagation table of t_k on `sim/links` (each radio node's share on
 `sim/links/<node>`); apply each Cobot's motor commands as its answer to t_k arrives, until every
 barrier member (a Cobot, whichever host runs it) has answered (or the barrier's deadline passes,
-dropping the silent ones with their motors cut); advance pybullet by dt. The simulator's work
+dropping the silent ones with their motors cut); let the docking faces pull, latch or part
+(`sim_bridge/docking.py`); advance pybullet by dt. The simulator's work
 that needs no answer is done while it would otherwise wait: the step's critical path is the
 sensing, the hosts' step, the last answers and pybullet. `speed` paces simulation time against
 wall time (0 = as fast as possible). Presence tokens `hosted/<host>/cobot-<sysid>` spawn vehicles
@@ -35,6 +36,8 @@ from hil.barrier import LockstepBarrier
 from hil.contract import actuator_answers, encode_batch, encode_step
 from hil.link import SimLinks
 from sim_bridge.airframe import Airframe
+from sim_bridge.docking import Docking
+from sim_bridge.pem import PemSpec
 from sim_bridge.radio_links import RadioLinks
 from sim_bridge.radio_model import RadioModel, encode_link_frames, node_shares
 from sim_bridge.scene import build_scene
@@ -87,6 +90,7 @@ class SimBridge:
         self.links_period_usec = int(round(params["SIM_RADIO_PERIOD"] * 1e6))
         self.barrier = LockstepBarrier(params["SIM_LOCK_TMO"])
         self.vehicles: dict[int, SimVehicle] = {}
+        self.docking = Docking(self.world, PemSpec(), self.airframe.size[2] / 2)
         self.present: dict[int, str] = {}  # Cobot whose presence token is up -> its host
         self.host_of: dict[int, str] = {}  # Cobot in the lockstep (present, its host linked) -> its host
         self.links = SimLinks(self._on_actuator, self._on_link, (listen_host(transport.endpoint), 0))
@@ -193,6 +197,7 @@ class SimBridge:
                 for sysid, vehicle in self.vehicles.items():
                     if sysid not in self._applied:
                         vehicle.apply_controls(self.dt)
+                self.docking.step(self.vehicles)
                 self.world.step()
                 step += 1
                 self.time_usec = step * self.dt_usec

@@ -42,6 +42,9 @@ AIRFRAME = [
     fparam("SIM_MOT_KV", 2300.0, 100.0, 10000.0, "rpm/V", "Motor velocity constant (EMax 2300 kV)"),
     fparam("SIM_MOT_R", 0.1, 0.001, 5.0, "ohm", "Motor winding resistance"),
     fparam("SIM_MOT_TAU", 0.02, 0.001, 1.0, "s", "Time constant of the motor speed response"),
+    # Declared: a fixed-pitch propeller spun backwards (a reversible ESC, as Betaflight's turtle
+    # mode runs it) pushes the other way with a fraction of its forward thrust.
+    fparam("SIM_PROP_REV", 0.5, 0.0, 1.0, "", "Thrust of a propeller spun backwards, per unit of forward thrust"),
     fparam("SIM_CD", 2.1, 0.0, 5.0, "", "Body drag coefficient on Titan (Energy efficiency analysis)"),
     fparam("SIM_DRAG_H", 0.08, 0.0, 1.0, "m", "Drag height h, flying: rotor to base"),
     fparam("SIM_DRAG_L", 0.2, 0.0, 1.0, "m", "Drag radius l of the cylindrical shell"),

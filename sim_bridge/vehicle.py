@@ -1,9 +1,12 @@
 """One simulated Cobot: motors, rotor and drag forces, battery and sensors around a pybullet body.
 
+The body is the report's hemicylindrical shell, its flat docking face at the bottom.
 `apply_controls` turns the flight software's normalized motor commands into rotor speeds (first
-order toward the DC motor's steady speed at the battery's voltage), thrust and reaction torque
-at each rotor, body drag, and the electrical power the rotors and avionics draw. `sense` builds
-the HIL step from the body's state after pybullet has advanced it.
+order toward the DC motor's steady speed at the battery's voltage; a negative command spins the
+motor backwards, the propeller then pushing the other way with SIM_PROP_REV of its thrust),
+thrust and reaction torque at each rotor, body drag, and the electrical power the rotors,
+avionics and powered docking magnets draw. `sense` builds the HIL step from the body's state
+after pybullet has advanced it, with what the docking face's sensors read.
 """
 
 from __future__ import annotations
@@ -15,9 +18,10 @@ from fsw.core.params import ParamStore
 from fsw.core.rotation import (
     Vec, enu_flu_to_ned_frd, enu_to_ned, flu_to_frd, norm, q_rotate, q_rotate_inv,
 )
-from hil.contract import BatteryReading, SensorStep, TruthState
+from hil.contract import PEM_CHANNEL, BatteryReading, DockSense, SensorStep, TruthState
 from sim_bridge.airframe import Airframe, avionics_power
 from sim_bridge.battery import Battery
+from sim_bridge.pem import PEM_COUNT, PemSpec
 from sim_bridge.sensors import SensorSuite
 from sim_bridge.world import World
 
@@ -32,7 +36,8 @@ class SimVehicle:
         self.world = world
         self.af = airframe
         self.origin = origin
-        self.body = world.add_box(airframe.mass, airframe.size, spawn, params["SIM_FRICTION"])
+        length, width, height = airframe.size
+        self.body = world.add_shell(airframe.mass, length, width, height, spawn, params["SIM_FRICTION"])
         self.battery = Battery(int(params["SIM_BAT_CELLS"]), params["SIM_BAT_CAP"], params["SIM_BAT_R"], soc)
         self.avionics_w = avionics_power(params)
         self.sensors = SensorSuite(params, origin, seed=int(params["SIM_SEED"]) * 1000 + sysid)
@@ -40,6 +45,10 @@ class SimVehicle:
         self.omega = [0.0] * MOTORS
         self.controls = [0.0] * MOTORS
         self.armed = False
+        self.pem_powered = False  # the docking magnets: powered releases them
+        self.pem_w = PEM_COUNT * PemSpec().powered_w
+        self.reverse = params["SIM_PROP_REV"]
+        self.dock: DockSense | None = None  # what the docking face reads, set by the docking model each step
         self.rotor_power = 0.0
         self._prev_vel: Vec = (0.0, 0.0, 0.0)
         self._next_nav = 0.0
@@ -52,7 +61,9 @@ class SimVehicle:
 
     def set_controls(self, controls: list[float], armed: bool) -> None:
         self.armed = armed
-        self.controls = [min(max(c, 0.0), 1.0) if armed and math.isfinite(c) else 0.0 for c in controls[:MOTORS]]
+        self.controls = [min(max(c, -1.0), 1.0) if armed and math.isfinite(c) else 0.0 for c in controls[:MOTORS]]
+        if len(controls) > PEM_CHANNEL:  # the magnets are switched whether armed or not
+            self.pem_powered = controls[PEM_CHANNEL] >= 0.5
 
     def apply_controls(self, dt: float) -> None:
         af = self.af
@@ -65,20 +76,21 @@ class SimVehicle:
         thrust = tx = ty = tz = power = 0.0  # FLU body
         omega, controls = self.omega, self.controls
         for i in range(MOTORS):
-            target = af.motor_speed(controls[i], voltage)
+            u = controls[i]
+            target = af.motor_speed(u, voltage) if u >= 0.0 else -af.motor_speed(-u, voltage)
             w = omega[i] + (target - omega[i]) * alpha
-            if w < STOPPED_RAD_S and target == 0.0:
+            if abs(w) < STOPPED_RAD_S and target == 0.0:
                 w = 0.0
             omega[i] = w
             if w == 0.0:
                 continue
-            f = af.k_t * w * w
+            f = af.k_t * w * w if w > 0.0 else -self.reverse * af.k_t * w * w
             x_frd, y_frd = af.rotor_xy[i]
             thrust += f
             tx -= y_frd * f  # the rotor at FLU (x, -y, 0) pushing up along z
             ty -= x_frd * f
             tz -= af.spin[i] * af.k_tau * f  # FRD z is down, FLU z is up
-            power += af.rotor_power(f, axial, edgewise)
+            power += af.rotor_power(f, axial, edgewise) if f > 0.0 else af.rotor_power(-f, -axial, edgewise)
         speed = norm(vel)
         drag_w: Vec = (0.0, 0.0, 0.0)
         if speed > 1e-6:
@@ -88,7 +100,7 @@ class SimVehicle:
         force_w = (thrust_w[0] + drag_w[0], thrust_w[1] + drag_w[1], thrust_w[2] + drag_w[2])
         self.world.apply(self.body, pos, force_w, q_rotate(q_enu_flu, (tx, ty, tz)))
         self.rotor_power = power
-        self.battery.draw(power + self.avionics_w, dt)
+        self.battery.draw(power + self.avionics_w + (self.pem_w if self.pem_powered else 0.0), dt)
 
     def refresh(self) -> None:
         """Read the body's state without sensing (a vehicle whose flight software is gone)."""
@@ -116,4 +128,4 @@ class SimVehicle:
         if t >= self._next_battery:
             self._next_battery = t + self.nav_period
             battery = BatteryReading(self.battery.voltage, self.battery.current, 0.0)
-        return SensorStep(time_usec, imu, truth, fix, battery)
+        return SensorStep(time_usec, imu, truth, fix, battery, self.dock)

@@ -21,6 +21,9 @@ GROUND_FRICTION = 1.0
 # Rays that only test this group pass through every vehicle, the two ends included.
 STATIC_GROUP = 2
 FLAT_BOX_DEPTH_M = 2.0  # the pad's box reaches this far below ground level
+# A dock's joint never gives way by itself: the docking model opens it when the load exceeds
+# what the magnets and funnels hold (well below this).
+JOINT_MAX_FORCE_N = 5000.0
 RAY_BATCH = pybullet.MAX_RAY_INTERSECTION_BATCH_SIZE - 1  # a full batch silently loses its last ray
 
 
@@ -35,6 +38,7 @@ class World:
         self._level_radius = terrain.level_radius()
         self._tunnel_boxes: list[tuple[Vec, Vec]] = []  # (min, max) corners of the tunnel's bodies
         self._tunnel_near_disc = False  # whether a tunnel box reaches over the level disc
+        self._joined: dict[int, tuple[int, int]] = {}  # joint -> (parent, child) bodies
 
     def _add_terrain(self, terrain: Terrain) -> list[int]:
         """The terrain as static bodies: its flat square around the origin (the pad) as a box whose
@@ -98,6 +102,55 @@ class World:
         p.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, lateralFriction=friction,
                          restitution=0.0, physicsClientId=self._client)
         return body
+
+    def add_shell(self, mass: float, length: float, width: float, height: float, position: Vec, friction: float,
+                  segments: int = 12) -> int:
+        """A Cobot's hemicylindrical shell: the axis along body x, the flat docking face at the
+        bottom (z = -height / 2), the dome over it; the inertia of the box it fills (the mass is
+        the frame, motors and battery inside it, not the shell)."""
+        p = self._p
+        verts = [[x, width / 2 * math.cos(math.pi * i / segments), -height / 2 + height * math.sin(math.pi * i / segments)]
+                 for x in (-length / 2, length / 2) for i in range(segments + 1)]
+        shape = p.createCollisionShape(p.GEOM_MESH, vertices=verts, physicsClientId=self._client)
+        body = p.createMultiBody(mass, shape, -1, list(position), [0, 0, 0, 1], physicsClientId=self._client)
+        inertia = [mass / 12 * (width ** 2 + height ** 2), mass / 12 * (length ** 2 + height ** 2),
+                   mass / 12 * (length ** 2 + width ** 2)]
+        p.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, lateralFriction=friction, restitution=0.0,
+                         localInertiaDiagonal=inertia, physicsClientId=self._client)
+        return body
+
+    def place(self, body: int, position: Vec, q_wxyz: tuple[float, float, float, float]) -> None:
+        """Put a body at a pose (FLU in ENU), at rest."""
+        w, x, y, z = q_wxyz
+        self._p.resetBasePositionAndOrientation(body, list(position), [x, y, z, w], physicsClientId=self._client)
+        self._p.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=self._client)
+
+    def fix(self, parent: int, child: int) -> int:
+        """A rigid joint holding the two bodies in their present relative pose (a latched dock)."""
+        p = self._p
+        c = self._client
+        pa, qa = p.getBasePositionAndOrientation(parent, physicsClientId=c)
+        pb, qb = p.getBasePositionAndOrientation(child, physicsClientId=c)
+        inv_pos, inv_q = p.invertTransform(pa, qa)
+        rel_pos, rel_q = p.multiplyTransforms(inv_pos, inv_q, pb, qb)
+        joint = p.createConstraint(parent, -1, child, -1, p.JOINT_FIXED, [0, 0, 0], rel_pos, [0, 0, 0], rel_q, [0, 0, 0, 1],
+                                   physicsClientId=c)
+        p.changeConstraint(joint, maxForce=JOINT_MAX_FORCE_N, physicsClientId=c)
+        # joined, the faces do not collide: contact pushing them apart would load the joint
+        p.setCollisionFilterPair(parent, child, -1, -1, 0, physicsClientId=c)
+        self._joined[joint] = (parent, child)
+        return joint
+
+    def unfix(self, joint: int) -> None:
+        parent, child = self._joined.pop(joint)
+        self._p.removeConstraint(joint, physicsClientId=self._client)
+        self._p.setCollisionFilterPair(parent, child, -1, -1, 1, physicsClientId=self._client)
+
+    def joint_load(self, joint: int) -> Vec:
+        """The force (world frame, N) the child body exerts on the parent through the joint in the
+        last step: a pull of the child away from the parent shows as a force along that pull."""
+        f = self._p.getConstraintState(joint, physicsClientId=self._client)
+        return f[0], f[1], f[2]
 
     def state(self, body: int) -> tuple[Vec, tuple[float, float, float, float], Vec, Vec]:
         """(position, quaternion (w, x, y, z) FLU in ENU, linear velocity, angular velocity world)."""

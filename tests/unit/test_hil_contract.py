@@ -6,7 +6,7 @@ import pytest
 from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.rotation import q_from_euler
 from hil.contract import (
-    G_EARTH, NUM_CONTROLS, BatteryReading, ImuSample, NavFix, SensorStep, TruthState, BatchError,
+    G_EARTH, NUM_CONTROLS, PEM_CHANNEL, BatteryReading, DockSense, ImuSample, NavFix, SensorStep, TruthState, BatchError,
     actuator_answers, decode_batch, decode_step, encode_actuators, encode_batch, encode_step,
 )
 
@@ -180,3 +180,36 @@ def test_cut_sensor_batch_is_refused(cut):
 def test_overrunning_sensor_batch_is_refused():
     with pytest.raises(BatchError, match="claims 500 bytes"):
         decode_batch(bytes([7, 0xF4, 0x01]) + b"z" * 10)
+
+
+def test_the_docking_face_reading_travels_in_the_step():
+    step = make_step()
+    step.dock = DockSense(0.0123, 0.004, 0.02, 35.5, 7, True, 12)
+    msgs, back = roundtrip(step)
+    assert msgs[-1].get_msgId() == mav.MAVLINK_MSG_ID_SS_DOCK_SENSE
+    d = back.dock
+    assert (d.gap, d.lateral, d.angle, d.joint_force) == (f32(0.0123), f32(0.004), f32(0.02), f32(35.5))
+    assert (d.partner, d.contact, d.latched) == (7, True, 12)
+
+
+def test_no_face_in_reach_no_docking_frame():
+    msgs, back = roundtrip(make_step())
+    assert mav.MAVLINK_MSG_ID_SS_DOCK_SENSE not in [m.get_msgId() for m in msgs] and back.dock is None
+
+
+def test_a_docking_reading_of_another_step_is_ignored():
+    step = make_step()
+    step.dock = DockSense(0.01, 0.0, 0.0, float("nan"), 2, False, 0)
+    data = encode_step(Codec(250, 0), step)
+    late = make_step(t=step.time_usec + 4000)
+    other = encode_step(Codec(250, 0), late)
+    dock_frame = data[len(encode_step(Codec(250, 0), make_step())):]
+    assert decode_step(other + dock_frame).dock is None
+
+
+def test_the_docking_magnets_power_rides_in_control_9():
+    frame = encode_actuators(Codec(3, 1), 1000, [0.5] * 4, True, pem_powered=True)
+    (sysid, t, controls, armed), = actuator_answers(frame)[0]
+    assert controls[PEM_CHANNEL] == 1.0 and PEM_CHANNEL == 8 and controls[:4] == [0.5] * 4
+    (_, _, controls, _), = actuator_answers(encode_actuators(Codec(3, 1), 1000, [0.5] * 4, True))[0]
+    assert controls[PEM_CHANNEL] == 0.0

@@ -2645,8 +2645,106 @@ enums["MAV_CMD"][53100].param[6] = """Longitude of the middle of the entrance (C
 enums["MAV_CMD"][53100].label[6] = """Longitude"""
 enums["MAV_CMD"][53100].param[7] = """How far in front of the entrance, outside, the path starts."""
 enums["MAV_CMD"][53100].label[7] = """Approach"""
-MAV_CMD_ENUM_END = 53101
-enums["MAV_CMD"][53101] = EnumEntry("MAV_CMD_ENUM_END", """""")
+MAV_CMD_SS_DOCK = 53101
+enums["MAV_CMD"][53101] = EnumEntry("MAV_CMD_SS_DOCK", """Dock with another Cobot by the permanent-electromagnet docking mechanism. Role 0 (sent by a user or a mission to the Cobot that flies): this Cobot asks the partner to prepare as the base, approaches above it (the partner's position from its own telemetry over the mesh), aligns, descends, latches and verifies the dock with a lift test. Role 1 (sent by the flying partner): this Cobot is the base: landed and disarmed, it turns over onto its back, docking face up, and waits. Refused with the reason when the partner is unknown, flying, or docked already.""")
+enums["MAV_CMD"][53101].param[1] = """System id of the Cobot to dock with."""
+enums["MAV_CMD"][53101].label[1] = """Partner"""
+enums["MAV_CMD"][53101].param[2] = """0: this Cobot flies onto the partner; 1: this Cobot is the base the partner flies onto."""
+enums["MAV_CMD"][53101].label[2] = """Role"""
+enums["MAV_CMD"][53101].param[3] = """Empty."""
+enums["MAV_CMD"][53101].param[4] = """Empty."""
+enums["MAV_CMD"][53101].param[5] = """Empty."""
+enums["MAV_CMD"][53101].param[6] = """Empty."""
+enums["MAV_CMD"][53101].param[7] = """Empty."""
+MAV_CMD_SS_UNDOCK = 53102
+enums["MAV_CMD"][53102] = EnumEntry("MAV_CMD_SS_UNDOCK", """Undock: power the docking magnets (they release), separate from the partner and, for the base, turn back onto the rotors. Either partner may be sent it; it tells the other.""")
+enums["MAV_CMD"][53102].param[1] = """Empty."""
+enums["MAV_CMD"][53102].param[2] = """Empty."""
+enums["MAV_CMD"][53102].param[3] = """Empty."""
+enums["MAV_CMD"][53102].param[4] = """Empty."""
+enums["MAV_CMD"][53102].param[5] = """Empty."""
+enums["MAV_CMD"][53102].param[6] = """Empty."""
+enums["MAV_CMD"][53102].param[7] = """Empty."""
+MAV_CMD_ENUM_END = 53103
+enums["MAV_CMD"][53103] = EnumEntry("MAV_CMD_ENUM_END", """""")
+
+# FAILURE_UNIT
+enums["FAILURE_UNIT"] = Enum()
+enums["FAILURE_UNIT"].bitmask = False
+FAILURE_UNIT_SENSOR_GYRO = 0
+enums["FAILURE_UNIT"][0] = EnumEntry("FAILURE_UNIT_SENSOR_GYRO", """""")
+FAILURE_UNIT_SENSOR_ACCEL = 1
+enums["FAILURE_UNIT"][1] = EnumEntry("FAILURE_UNIT_SENSOR_ACCEL", """""")
+FAILURE_UNIT_SENSOR_MAG = 2
+enums["FAILURE_UNIT"][2] = EnumEntry("FAILURE_UNIT_SENSOR_MAG", """""")
+FAILURE_UNIT_SENSOR_BARO = 3
+enums["FAILURE_UNIT"][3] = EnumEntry("FAILURE_UNIT_SENSOR_BARO", """""")
+FAILURE_UNIT_SENSOR_GPS = 4
+enums["FAILURE_UNIT"][4] = EnumEntry("FAILURE_UNIT_SENSOR_GPS", """""")
+FAILURE_UNIT_SENSOR_OPTICAL_FLOW = 5
+enums["FAILURE_UNIT"][5] = EnumEntry("FAILURE_UNIT_SENSOR_OPTICAL_FLOW", """""")
+FAILURE_UNIT_SENSOR_VIO = 6
+enums["FAILURE_UNIT"][6] = EnumEntry("FAILURE_UNIT_SENSOR_VIO", """""")
+FAILURE_UNIT_SENSOR_DISTANCE_SENSOR = 7
+enums["FAILURE_UNIT"][7] = EnumEntry("FAILURE_UNIT_SENSOR_DISTANCE_SENSOR", """""")
+FAILURE_UNIT_SENSOR_AIRSPEED = 8
+enums["FAILURE_UNIT"][8] = EnumEntry("FAILURE_UNIT_SENSOR_AIRSPEED", """""")
+FAILURE_UNIT_SYSTEM_BATTERY = 100
+enums["FAILURE_UNIT"][100] = EnumEntry("FAILURE_UNIT_SYSTEM_BATTERY", """""")
+FAILURE_UNIT_SYSTEM_MOTOR = 101
+enums["FAILURE_UNIT"][101] = EnumEntry("FAILURE_UNIT_SYSTEM_MOTOR", """""")
+FAILURE_UNIT_SYSTEM_SERVO = 102
+enums["FAILURE_UNIT"][102] = EnumEntry("FAILURE_UNIT_SYSTEM_SERVO", """""")
+FAILURE_UNIT_SYSTEM_AVOIDANCE = 103
+enums["FAILURE_UNIT"][103] = EnumEntry("FAILURE_UNIT_SYSTEM_AVOIDANCE", """""")
+FAILURE_UNIT_SYSTEM_RC_SIGNAL = 104
+enums["FAILURE_UNIT"][104] = EnumEntry("FAILURE_UNIT_SYSTEM_RC_SIGNAL", """""")
+FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL = 105
+enums["FAILURE_UNIT"][105] = EnumEntry("FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL", """""")
+FAILURE_UNIT_SS_DOCK_LATCH = 200
+enums["FAILURE_UNIT"][200] = EnumEntry("FAILURE_UNIT_SS_DOCK_LATCH", """The docking magnets' latch (MAV_CMD_INJECT_FAILURE): FAILURE_TYPE_OFF, the magnets never seat the dock (a latch fails); FAILURE_TYPE_STUCK, they hold when powered (a release fails).""")
+FAILURE_UNIT_ENUM_END = 201
+enums["FAILURE_UNIT"][201] = EnumEntry("FAILURE_UNIT_ENUM_END", """""")
+
+# SS_DOCK_STATE
+enums["SS_DOCK_STATE"] = Enum()
+enums["SS_DOCK_STATE"].bitmask = False
+SS_DOCK_STATE_IDLE = 0
+enums["SS_DOCK_STATE"][0] = EnumEntry("SS_DOCK_STATE_IDLE", """Not docked, not docking.""")
+SS_DOCK_STATE_APPROACH = 1
+enums["SS_DOCK_STATE"][1] = EnumEntry("SS_DOCK_STATE_APPROACH", """Flying to the point above the partner.""")
+SS_DOCK_STATE_ALIGN = 2
+enums["SS_DOCK_STATE"][2] = EnumEntry("SS_DOCK_STATE_ALIGN", """Holding above the partner, position and heading matched.""")
+SS_DOCK_STATE_DESCEND = 3
+enums["SS_DOCK_STATE"][3] = EnumEntry("SS_DOCK_STATE_DESCEND", """Descending onto the partner.""")
+SS_DOCK_STATE_TURN_OVER = 4
+enums["SS_DOCK_STATE"][4] = EnumEntry("SS_DOCK_STATE_TURN_OVER", """Base: turning onto its back with its rotors.""")
+SS_DOCK_STATE_WAIT_PARTNER = 5
+enums["SS_DOCK_STATE"][5] = EnumEntry("SS_DOCK_STATE_WAIT_PARTNER", """Base: face up, waiting for the partner's contact.""")
+SS_DOCK_STATE_LATCH = 6
+enums["SS_DOCK_STATE"][6] = EnumEntry("SS_DOCK_STATE_LATCH", """In contact; the magnets seating the faces in the funnels.""")
+SS_DOCK_STATE_VERIFY = 7
+enums["SS_DOCK_STATE"][7] = EnumEntry("SS_DOCK_STATE_VERIFY", """The lift test: the flying partner lifts, the base must come along.""")
+SS_DOCK_STATE_DOCKED = 8
+enums["SS_DOCK_STATE"][8] = EnumEntry("SS_DOCK_STATE_DOCKED", """Docked.""")
+SS_DOCK_STATE_RELEASE = 9
+enums["SS_DOCK_STATE"][9] = EnumEntry("SS_DOCK_STATE_RELEASE", """Magnets powered, the dock opening.""")
+SS_DOCK_STATE_SEPARATE = 10
+enums["SS_DOCK_STATE"][10] = EnumEntry("SS_DOCK_STATE_SEPARATE", """Moving apart beyond the magnets' reach.""")
+SS_DOCK_STATE_RIGHT = 11
+enums["SS_DOCK_STATE"][11] = EnumEntry("SS_DOCK_STATE_RIGHT", """Base: turning back onto its rotors.""")
+SS_DOCK_STATE_ENUM_END = 12
+enums["SS_DOCK_STATE"][12] = EnumEntry("SS_DOCK_STATE_ENUM_END", """""")
+
+# SS_DOCK_ROLE
+enums["SS_DOCK_ROLE"] = Enum()
+enums["SS_DOCK_ROLE"].bitmask = False
+SS_DOCK_ROLE_ACTIVE = 0
+enums["SS_DOCK_ROLE"][0] = EnumEntry("SS_DOCK_ROLE_ACTIVE", """Flies onto the partner.""")
+SS_DOCK_ROLE_BASE = 1
+enums["SS_DOCK_ROLE"][1] = EnumEntry("SS_DOCK_ROLE_BASE", """Lies on its back, docking face up, for the partner to fly onto.""")
+SS_DOCK_ROLE_ENUM_END = 2
+enums["SS_DOCK_ROLE"][2] = EnumEntry("SS_DOCK_ROLE_ENUM_END", """""")
 
 # SS_NODE_KIND
 enums["SS_NODE_KIND"] = Enum()
@@ -5301,42 +5399,6 @@ enums["AIS_FLAGS"][4096] = EnumEntry("AIS_FLAGS_VALID_NAME", """""")
 AIS_FLAGS_ENUM_END = 4097
 enums["AIS_FLAGS"][4097] = EnumEntry("AIS_FLAGS_ENUM_END", """""")
 
-# FAILURE_UNIT
-enums["FAILURE_UNIT"] = Enum()
-enums["FAILURE_UNIT"].bitmask = False
-FAILURE_UNIT_SENSOR_GYRO = 0
-enums["FAILURE_UNIT"][0] = EnumEntry("FAILURE_UNIT_SENSOR_GYRO", """""")
-FAILURE_UNIT_SENSOR_ACCEL = 1
-enums["FAILURE_UNIT"][1] = EnumEntry("FAILURE_UNIT_SENSOR_ACCEL", """""")
-FAILURE_UNIT_SENSOR_MAG = 2
-enums["FAILURE_UNIT"][2] = EnumEntry("FAILURE_UNIT_SENSOR_MAG", """""")
-FAILURE_UNIT_SENSOR_BARO = 3
-enums["FAILURE_UNIT"][3] = EnumEntry("FAILURE_UNIT_SENSOR_BARO", """""")
-FAILURE_UNIT_SENSOR_GPS = 4
-enums["FAILURE_UNIT"][4] = EnumEntry("FAILURE_UNIT_SENSOR_GPS", """""")
-FAILURE_UNIT_SENSOR_OPTICAL_FLOW = 5
-enums["FAILURE_UNIT"][5] = EnumEntry("FAILURE_UNIT_SENSOR_OPTICAL_FLOW", """""")
-FAILURE_UNIT_SENSOR_VIO = 6
-enums["FAILURE_UNIT"][6] = EnumEntry("FAILURE_UNIT_SENSOR_VIO", """""")
-FAILURE_UNIT_SENSOR_DISTANCE_SENSOR = 7
-enums["FAILURE_UNIT"][7] = EnumEntry("FAILURE_UNIT_SENSOR_DISTANCE_SENSOR", """""")
-FAILURE_UNIT_SENSOR_AIRSPEED = 8
-enums["FAILURE_UNIT"][8] = EnumEntry("FAILURE_UNIT_SENSOR_AIRSPEED", """""")
-FAILURE_UNIT_SYSTEM_BATTERY = 100
-enums["FAILURE_UNIT"][100] = EnumEntry("FAILURE_UNIT_SYSTEM_BATTERY", """""")
-FAILURE_UNIT_SYSTEM_MOTOR = 101
-enums["FAILURE_UNIT"][101] = EnumEntry("FAILURE_UNIT_SYSTEM_MOTOR", """""")
-FAILURE_UNIT_SYSTEM_SERVO = 102
-enums["FAILURE_UNIT"][102] = EnumEntry("FAILURE_UNIT_SYSTEM_SERVO", """""")
-FAILURE_UNIT_SYSTEM_AVOIDANCE = 103
-enums["FAILURE_UNIT"][103] = EnumEntry("FAILURE_UNIT_SYSTEM_AVOIDANCE", """""")
-FAILURE_UNIT_SYSTEM_RC_SIGNAL = 104
-enums["FAILURE_UNIT"][104] = EnumEntry("FAILURE_UNIT_SYSTEM_RC_SIGNAL", """""")
-FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL = 105
-enums["FAILURE_UNIT"][105] = EnumEntry("FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL", """""")
-FAILURE_UNIT_ENUM_END = 106
-enums["FAILURE_UNIT"][106] = EnumEntry("FAILURE_UNIT_ENUM_END", """""")
-
 # FAILURE_TYPE
 enums["FAILURE_TYPE"] = Enum()
 enums["FAILURE_TYPE"].bitmask = False
@@ -6379,6 +6441,8 @@ MAVLINK_MSG_ID_SS_NODE_STATUS = 53000
 MAVLINK_MSG_ID_SS_RADIO_LINK = 53001
 MAVLINK_MSG_ID_SS_LINK_FAULT = 53002
 MAVLINK_MSG_ID_SS_LINK_STATS = 53003
+MAVLINK_MSG_ID_SS_DOCK_STATUS = 53004
+MAVLINK_MSG_ID_SS_DOCK_SENSE = 53005
 MAVLINK_MSG_ID_SYS_STATUS = 1
 MAVLINK_MSG_ID_SYSTEM_TIME = 2
 MAVLINK_MSG_ID_PING = 4
@@ -6779,6 +6843,100 @@ class MAVLink_ss_link_stats_message(MAVLink_message):
 # Define name on the class for backwards compatibility (it is now msgname).
 # Done with setattr to hide the class variable from mypy.
 setattr(MAVLink_ss_link_stats_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_dock_status_message(MAVLink_message):
+    """
+    A Cobot's docking state, streamed to ground control and to its
+    docking partner.
+    """
+
+    id = MAVLINK_MSG_ID_SS_DOCK_STATUS
+    msgname = "SS_DOCK_STATUS"
+    fieldnames = ["time_usec", "joint_force", "strength", "gap", "partner", "state", "role", "magnets_engaged", "retries_left"]
+    ordered_fieldnames = ["time_usec", "joint_force", "strength", "gap", "partner", "state", "role", "magnets_engaged", "retries_left"]
+    fieldtypes = ["uint64_t", "float", "float", "float", "uint8_t", "uint8_t", "uint8_t", "uint8_t", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {"state": "SS_DOCK_STATE", "role": "SS_DOCK_ROLE"}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "joint_force": "N", "strength": "N", "gap": "m"}
+    native_format = bytearray(b"<QfffBBBBB")
+    orders = [0, 1, 2, 3, 4, 5, 6, 7, 8]
+    lengths = [1, 1, 1, 1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 0]
+    crc_extra = 62
+    unpacker = struct.Struct("<QfffBBBBB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, joint_force: float, strength: float, gap: float, partner: int, state: int, role: int, magnets_engaged: int, retries_left: int):
+        MAVLink_message.__init__(self, MAVLink_ss_dock_status_message.id, MAVLink_ss_dock_status_message.msgname)
+        self._fieldnames = MAVLink_ss_dock_status_message.fieldnames
+        self._instance_field = MAVLink_ss_dock_status_message.instance_field
+        self._instance_offset = MAVLink_ss_dock_status_message.instance_offset
+        self.time_usec = time_usec
+        self.joint_force = joint_force
+        self.strength = strength
+        self.gap = gap
+        self.partner = partner
+        self.state = state
+        self.role = role
+        self.magnets_engaged = magnets_engaged
+        self.retries_left = retries_left
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.joint_force, self.strength, self.gap, self.partner, self.state, self.role, self.magnets_engaged, self.retries_left), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_dock_status_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_dock_sense_message(MAVLink_message):
+    """
+    HIL: the docking face's sensors, in a step's datagram from the
+    simulator (as HIL_SENSOR): contact switches in the funnels, the
+    magnets' Hall sensors and the dock's load cell.
+    """
+
+    id = MAVLINK_MSG_ID_SS_DOCK_SENSE
+    msgname = "SS_DOCK_SENSE"
+    fieldnames = ["time_usec", "gap", "lateral", "angle", "joint_force", "partner", "contact", "latched"]
+    ordered_fieldnames = ["time_usec", "gap", "lateral", "angle", "joint_force", "partner", "contact", "latched"]
+    fieldtypes = ["uint64_t", "float", "float", "float", "float", "uint8_t", "uint8_t", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "gap": "m", "lateral": "m", "angle": "rad", "joint_force": "N"}
+    native_format = bytearray(b"<QffffBBB")
+    orders = [0, 1, 2, 3, 4, 5, 6, 7]
+    lengths = [1, 1, 1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0]
+    crc_extra = 248
+    unpacker = struct.Struct("<QffffBBB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, gap: float, lateral: float, angle: float, joint_force: float, partner: int, contact: int, latched: int):
+        MAVLink_message.__init__(self, MAVLink_ss_dock_sense_message.id, MAVLink_ss_dock_sense_message.msgname)
+        self._fieldnames = MAVLink_ss_dock_sense_message.fieldnames
+        self._instance_field = MAVLink_ss_dock_sense_message.instance_field
+        self._instance_offset = MAVLink_ss_dock_sense_message.instance_offset
+        self.time_usec = time_usec
+        self.gap = gap
+        self.lateral = lateral
+        self.angle = angle
+        self.joint_force = joint_force
+        self.partner = partner
+        self.contact = contact
+        self.latched = latched
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.gap, self.lateral, self.angle, self.joint_force, self.partner, self.contact, self.latched), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_dock_sense_message, "name", mavlink_msg_deprecated_name_property())
 
 
 class MAVLink_sys_status_message(MAVLink_message):
@@ -16858,6 +17016,8 @@ mavlink_map: Dict[int, Type[MAVLink_message]] = {
     MAVLINK_MSG_ID_SS_RADIO_LINK: MAVLink_ss_radio_link_message,
     MAVLINK_MSG_ID_SS_LINK_FAULT: MAVLink_ss_link_fault_message,
     MAVLINK_MSG_ID_SS_LINK_STATS: MAVLink_ss_link_stats_message,
+    MAVLINK_MSG_ID_SS_DOCK_STATUS: MAVLink_ss_dock_status_message,
+    MAVLINK_MSG_ID_SS_DOCK_SENSE: MAVLink_ss_dock_sense_message,
     MAVLINK_MSG_ID_SYS_STATUS: MAVLink_sys_status_message,
     MAVLINK_MSG_ID_SYSTEM_TIME: MAVLink_system_time_message,
     MAVLINK_MSG_ID_PING: MAVLink_ping_message,
@@ -17611,6 +17771,78 @@ class MAVLink(object):
 
         """
         self.send(self.ss_link_stats_encode(time_usec, node, peer, sent, delivered, lost, queued, queue_dropped, tx_rate, rx_rate), force_mavlink1=force_mavlink1)
+
+    def ss_dock_status_encode(self, time_usec: int, joint_force: float, strength: float, gap: float, partner: int, state: int, role: int, magnets_engaged: int, retries_left: int) -> MAVLink_ss_dock_status_message:
+        """
+        A Cobot's docking state, streamed to ground control and to its docking
+        partner.
+
+        time_usec                 : Simulation time of the Cobot. [us] (type:uint64_t)
+        joint_force               : Normal load on the dock now, positive pulling the faces apart (NaN when not latched). [N] (type:float)
+        strength                  : Normal pull the engaged magnets hold. [N] (type:float)
+        gap                       : Gap to the partner's docking face (NaN when no face is within the magnets' reach). [m] (type:float)
+        partner                   : System id of the partner (0: none). (type:uint8_t)
+        state                     : State of the docking machine. (type:uint8_t, values:SS_DOCK_STATE)
+        role                      : Part in the dock. (type:uint8_t, values:SS_DOCK_ROLE)
+        magnets_engaged           : Magnets holding the dock (unpowered and seated). (type:uint8_t)
+        retries_left              : Attempts left after a failed contact, latch or lift test. (type:uint8_t)
+
+        """
+        return MAVLink_ss_dock_status_message(time_usec, joint_force, strength, gap, partner, state, role, magnets_engaged, retries_left)
+
+    def ss_dock_status_send(self, time_usec: int, joint_force: float, strength: float, gap: float, partner: int, state: int, role: int, magnets_engaged: int, retries_left: int, force_mavlink1: bool = False) -> None:
+        """
+        A Cobot's docking state, streamed to ground control and to its docking
+        partner.
+
+        time_usec                 : Simulation time of the Cobot. [us] (type:uint64_t)
+        joint_force               : Normal load on the dock now, positive pulling the faces apart (NaN when not latched). [N] (type:float)
+        strength                  : Normal pull the engaged magnets hold. [N] (type:float)
+        gap                       : Gap to the partner's docking face (NaN when no face is within the magnets' reach). [m] (type:float)
+        partner                   : System id of the partner (0: none). (type:uint8_t)
+        state                     : State of the docking machine. (type:uint8_t, values:SS_DOCK_STATE)
+        role                      : Part in the dock. (type:uint8_t, values:SS_DOCK_ROLE)
+        magnets_engaged           : Magnets holding the dock (unpowered and seated). (type:uint8_t)
+        retries_left              : Attempts left after a failed contact, latch or lift test. (type:uint8_t)
+
+        """
+        self.send(self.ss_dock_status_encode(time_usec, joint_force, strength, gap, partner, state, role, magnets_engaged, retries_left), force_mavlink1=force_mavlink1)
+
+    def ss_dock_sense_encode(self, time_usec: int, gap: float, lateral: float, angle: float, joint_force: float, partner: int, contact: int, latched: int) -> MAVLink_ss_dock_sense_message:
+        """
+        HIL: the docking face's sensors, in a step's datagram from the
+        simulator (as HIL_SENSOR): contact switches in the funnels,
+        the magnets' Hall sensors and the dock's load cell.
+
+        time_usec                 : Timestamp of the step. [us] (type:uint64_t)
+        gap                       : Gap to the nearest facing docking face (NaN: none within reach). [m] (type:float)
+        lateral                   : Lateral misalignment of the two faces' centres. [m] (type:float)
+        angle                     : Angle between the two faces' axes. [rad] (type:float)
+        joint_force               : Normal load on the dock, positive pulling apart (NaN: not latched). [N] (type:float)
+        partner                   : System id of the Cobot whose face is nearest (0: none). (type:uint8_t)
+        contact                   : 1 when the faces touch. (type:uint8_t)
+        latched                   : Magnets holding a seated dock. (type:uint8_t)
+
+        """
+        return MAVLink_ss_dock_sense_message(time_usec, gap, lateral, angle, joint_force, partner, contact, latched)
+
+    def ss_dock_sense_send(self, time_usec: int, gap: float, lateral: float, angle: float, joint_force: float, partner: int, contact: int, latched: int, force_mavlink1: bool = False) -> None:
+        """
+        HIL: the docking face's sensors, in a step's datagram from the
+        simulator (as HIL_SENSOR): contact switches in the funnels,
+        the magnets' Hall sensors and the dock's load cell.
+
+        time_usec                 : Timestamp of the step. [us] (type:uint64_t)
+        gap                       : Gap to the nearest facing docking face (NaN: none within reach). [m] (type:float)
+        lateral                   : Lateral misalignment of the two faces' centres. [m] (type:float)
+        angle                     : Angle between the two faces' axes. [rad] (type:float)
+        joint_force               : Normal load on the dock, positive pulling apart (NaN: not latched). [N] (type:float)
+        partner                   : System id of the Cobot whose face is nearest (0: none). (type:uint8_t)
+        contact                   : 1 when the faces touch. (type:uint8_t)
+        latched                   : Magnets holding a seated dock. (type:uint8_t)
+
+        """
+        self.send(self.ss_dock_sense_encode(time_usec, gap, lateral, angle, joint_force, partner, contact, latched), force_mavlink1=force_mavlink1)
 
     def sys_status_encode(self, onboard_control_sensors_present: int, onboard_control_sensors_enabled: int, onboard_control_sensors_health: int, load: int, voltage_battery: int, current_battery: int, battery_remaining: int, drop_rate_comm: int, errors_comm: int, errors_count1: int, errors_count2: int, errors_count3: int, errors_count4: int, onboard_control_sensors_present_extended: int = 0, onboard_control_sensors_enabled_extended: int = 0, onboard_control_sensors_health_extended: int = 0) -> MAVLink_sys_status_message:
         """

@@ -19,6 +19,51 @@
         <param index="6" label="Longitude">Longitude of the middle of the entrance (COMMAND_INT: degrees x 1e7 in y).</param>
         <param index="7" label="Approach" units="m" minValue="0">How far in front of the entrance, outside, the path starts.</param>
       </entry>
+      <entry value="53101" name="MAV_CMD_SS_DOCK" hasLocation="false" isDestination="false">
+        <description>Dock with another Cobot by the permanent-electromagnet docking mechanism. Role 0 (sent by a user or a mission to the Cobot that flies): this Cobot asks the partner to prepare as the base, approaches above it (the partner's position from its own telemetry over the mesh), aligns, descends, latches and verifies the dock with a lift test. Role 1 (sent by the flying partner): this Cobot is the base: landed and disarmed, it turns over onto its back, docking face up, and waits. Refused with the reason when the partner is unknown, flying, or docked already.</description>
+        <param index="1" label="Partner" minValue="1" maxValue="199" increment="1">System id of the Cobot to dock with.</param>
+        <param index="2" label="Role" minValue="0" maxValue="1" increment="1">0: this Cobot flies onto the partner; 1: this Cobot is the base the partner flies onto.</param>
+        <param index="3">Empty.</param>
+        <param index="4">Empty.</param>
+        <param index="5">Empty.</param>
+        <param index="6">Empty.</param>
+        <param index="7">Empty.</param>
+      </entry>
+      <entry value="53102" name="MAV_CMD_SS_UNDOCK" hasLocation="false" isDestination="false">
+        <description>Undock: power the docking magnets (they release), separate from the partner and, for the base, turn back onto the rotors. Either partner may be sent it; it tells the other.</description>
+        <param index="1">Empty.</param>
+        <param index="2">Empty.</param>
+        <param index="3">Empty.</param>
+        <param index="4">Empty.</param>
+        <param index="5">Empty.</param>
+        <param index="6">Empty.</param>
+        <param index="7">Empty.</param>
+      </entry>
+    </enum>
+    <enum name="FAILURE_UNIT">
+      <entry value="200" name="FAILURE_UNIT_SS_DOCK_LATCH">
+        <description>The docking magnets' latch (MAV_CMD_INJECT_FAILURE): FAILURE_TYPE_OFF, the magnets never seat the dock (a latch fails); FAILURE_TYPE_STUCK, they hold when powered (a release fails).</description>
+      </entry>
+    </enum>
+    <enum name="SS_DOCK_STATE">
+      <description>State of a Cobot's docking machine (fsw/cobot/docking.py).</description>
+      <entry value="0" name="SS_DOCK_STATE_IDLE"><description>Not docked, not docking.</description></entry>
+      <entry value="1" name="SS_DOCK_STATE_APPROACH"><description>Flying to the point above the partner.</description></entry>
+      <entry value="2" name="SS_DOCK_STATE_ALIGN"><description>Holding above the partner, position and heading matched.</description></entry>
+      <entry value="3" name="SS_DOCK_STATE_DESCEND"><description>Descending onto the partner.</description></entry>
+      <entry value="4" name="SS_DOCK_STATE_TURN_OVER"><description>Base: turning onto its back with its rotors.</description></entry>
+      <entry value="5" name="SS_DOCK_STATE_WAIT_PARTNER"><description>Base: face up, waiting for the partner's contact.</description></entry>
+      <entry value="6" name="SS_DOCK_STATE_LATCH"><description>In contact; the magnets seating the faces in the funnels.</description></entry>
+      <entry value="7" name="SS_DOCK_STATE_VERIFY"><description>The lift test: the flying partner lifts, the base must come along.</description></entry>
+      <entry value="8" name="SS_DOCK_STATE_DOCKED"><description>Docked.</description></entry>
+      <entry value="9" name="SS_DOCK_STATE_RELEASE"><description>Magnets powered, the dock opening.</description></entry>
+      <entry value="10" name="SS_DOCK_STATE_SEPARATE"><description>Moving apart beyond the magnets' reach.</description></entry>
+      <entry value="11" name="SS_DOCK_STATE_RIGHT"><description>Base: turning back onto its rotors.</description></entry>
+    </enum>
+    <enum name="SS_DOCK_ROLE">
+      <description>A Cobot's part in a dock.</description>
+      <entry value="0" name="SS_DOCK_ROLE_ACTIVE"><description>Flies onto the partner.</description></entry>
+      <entry value="1" name="SS_DOCK_ROLE_BASE"><description>Lies on its back, docking face up, for the partner to fly onto.</description></entry>
     </enum>
     <enum name="SS_NODE_KIND">
       <description>Kind of process in a Shapeshifter swarm.</description>
@@ -89,6 +134,29 @@
       <field type="uint32_t" name="queue_dropped">Frames dropped because the send queue was full.</field>
       <field type="float" name="tx_rate" units="bytes/s">Bytes per second sent (simulation time).</field>
       <field type="float" name="rx_rate" units="bytes/s">Bytes per second received (simulation time).</field>
+    </message>
+    <message id="53004" name="SS_DOCK_STATUS">
+      <description>A Cobot's docking state, streamed to ground control and to its docking partner.</description>
+      <field type="uint64_t" name="time_usec" units="us">Simulation time of the Cobot.</field>
+      <field type="float" name="joint_force" units="N">Normal load on the dock now, positive pulling the faces apart (NaN when not latched).</field>
+      <field type="float" name="strength" units="N">Normal pull the engaged magnets hold.</field>
+      <field type="float" name="gap" units="m">Gap to the partner's docking face (NaN when no face is within the magnets' reach).</field>
+      <field type="uint8_t" name="partner">System id of the partner (0: none).</field>
+      <field type="uint8_t" name="state" enum="SS_DOCK_STATE">State of the docking machine.</field>
+      <field type="uint8_t" name="role" enum="SS_DOCK_ROLE">Part in the dock.</field>
+      <field type="uint8_t" name="magnets_engaged">Magnets holding the dock (unpowered and seated).</field>
+      <field type="uint8_t" name="retries_left">Attempts left after a failed contact, latch or lift test.</field>
+    </message>
+    <message id="53005" name="SS_DOCK_SENSE">
+      <description>HIL: the docking face's sensors, in a step's datagram from the simulator (as HIL_SENSOR): contact switches in the funnels, the magnets' Hall sensors and the dock's load cell.</description>
+      <field type="uint64_t" name="time_usec" units="us">Timestamp of the step.</field>
+      <field type="float" name="gap" units="m">Gap to the nearest facing docking face (NaN: none within reach).</field>
+      <field type="float" name="lateral" units="m">Lateral misalignment of the two faces' centres.</field>
+      <field type="float" name="angle" units="rad">Angle between the two faces' axes.</field>
+      <field type="float" name="joint_force" units="N">Normal load on the dock, positive pulling apart (NaN: not latched).</field>
+      <field type="uint8_t" name="partner">System id of the Cobot whose face is nearest (0: none).</field>
+      <field type="uint8_t" name="contact">1 when the faces touch.</field>
+      <field type="uint8_t" name="latched">Magnets holding a seated dock.</field>
     </message>
   </messages>
 </mavlink>
