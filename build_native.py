@@ -58,6 +58,9 @@ MODULES = [
     "fsw/core/schedule.py",
     "fsw/cobot/modules.py",
     "fsw/cobot/flight_modes.py",
+    "fsw/cobot/docking.py",
+    "fsw/cobot/dock_control.py",
+    "fsw/cobot/control/turtle.py",
 ]
 PACKAGES = ("fsw", "hil", "sim_bridge")  # where the compiled modules live (no other extensions there)
 GROUP = "fsw.native"  # the shared library of the group: fsw/native__mypyc.*.so

@@ -26,8 +26,6 @@ from fsw.cobot.host import CobotHost
 from hil.contract import actuator_answers, encode_batch, encode_step
 from sim_bridge.airframe import Airframe
 from sim_bridge.bridge import spawn_point
-from sim_bridge.docking import Docking
-from sim_bridge.pem import PemSpec
 from sim_bridge.params import ALL as SIM_PARAMS
 from sim_bridge.radio_links import RadioLinks
 from sim_bridge.radio_model import RadioModel, encode_link_frames, node_shares
@@ -51,7 +49,7 @@ class InProcessSwarm:
             self.vehicles[sysid] = SimVehicle(sysid, self.world, af, p, origin, (east, north, z), 1.0)
         antenna = (0.0, 0.0, scene.terrain.height_at(0.0, 0.0) + p["SIM_RADIO_HB_H"])
         self.radio = RadioLinks(self.world, RadioModel(p), scene.cave, antenna, af.size[2] / 2)
-        self.docking = Docking(self.world, PemSpec(), af.size[2] / 2)
+        self.docking = scene.docking
         self.links_period_usec = int(round(p["SIM_RADIO_PERIOD"] * 1e6))
         self.codec = Codec(250, 0)
         self.host = CobotHost(list(self.vehicles))

@@ -36,8 +36,6 @@ from hil.barrier import LockstepBarrier
 from hil.contract import actuator_answers, encode_batch, encode_step
 from hil.link import SimLinks
 from sim_bridge.airframe import Airframe
-from sim_bridge.docking import Docking
-from sim_bridge.pem import PemSpec
 from sim_bridge.radio_links import RadioLinks
 from sim_bridge.radio_model import RadioModel, encode_link_frames, node_shares
 from sim_bridge.scene import build_scene
@@ -90,7 +88,7 @@ class SimBridge:
         self.links_period_usec = int(round(params["SIM_RADIO_PERIOD"] * 1e6))
         self.barrier = LockstepBarrier(params["SIM_LOCK_TMO"])
         self.vehicles: dict[int, SimVehicle] = {}
-        self.docking = Docking(self.world, PemSpec(), self.airframe.size[2] / 2)
+        self.docking = scene.docking
         self.present: dict[int, str] = {}  # Cobot whose presence token is up -> its host
         self.host_of: dict[int, str] = {}  # Cobot in the lockstep (present, its host linked) -> its host
         self.links = SimLinks(self._on_actuator, self._on_link, (listen_host(transport.endpoint), 0))

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Mapping, Protocol
+from typing import Callable, Mapping, Protocol
 
 from fsw.core.rotation import Vec, dot, norm, q_rotate
 from hil.contract import DockSense
@@ -33,6 +33,11 @@ FUNNEL_GAP_M = 0.02
 FUNNEL_STIFFNESS_N_M = 2000.0  # the cones' slopes turn a lateral offset into a centring force
 FUNNEL_DAMPING_N_S_M = 60.0  # about critical for two Cobots' masses
 REARM_GAP_M = 0.01
+# A load must last to open the dock: the faces part only as fast as the load accelerates them
+# against the magnets, so the joint's load is averaged over LOAD_TAU_S before it is compared with
+# the hold (a rigid joint's reaction to a landing's impact is an impulse, hundreds of newtons for
+# one step, which a real dock rides out).
+LOAD_TAU_S = 0.02
 CONTACT_GAP_M = 0.005
 DOWN: Vec = (0.0, 0.0, -1.0)
 AXIS: Vec = (1.0, 0.0, 0.0)
@@ -89,13 +94,24 @@ class Joint:
     parent: int  # system ids
     child: int
     constraint: int
+    body_a: int
+    body_b: int
+    c_rr: float = -1.0  # the rolling resistance its bodies have now (-1: not set yet)
+    tension: float = 0.0  # N, the averaged normal load (positive pulling apart)
+    shear: float = 0.0  # N, the averaged shear
 
 
 class Docking:
-    def __init__(self, world: World, spec: PemSpec, half_height: float):
+    def __init__(self, world: World, spec: PemSpec, half_height: float, dt: float,
+                 c_rr_at: Callable[[Vec], float] = lambda position: 0.0, radius: float = 0.2):
+        """`c_rr_at`: the ground's rolling resistance coefficient at a position; a docked pair is a
+        cylinder of `radius` that rolls, and gets it (updated as it crosses onto another patch)."""
         self.world = world
+        self._blend = min(1.0, dt / LOAD_TAU_S)
         self.spec = spec
         self.half_height = half_height
+        self.c_rr_at = c_rr_at
+        self.radius = radius
         self.candidates: list[tuple[int, int]] = []
         self.joints: dict[tuple[int, int], Joint] = {}
         self.unarmed: set[tuple[int, int]] = set()  # pairs that must part before they latch again
@@ -103,14 +119,13 @@ class Docking:
         self._sensed: set[int] = set()  # the vehicles whose `dock` was set last step
         self._steps = 0
 
-    def docked_with(self, sysid: int) -> list[int]:
-        return [b if a == sysid else a for a, b in self.joints if sysid in (a, b)]
-
     def step(self, vehicles: Mapping[int, Docker]) -> None:
         """Before the physics step: pull, centre, latch or open each candidate pair, and set each
         vehicle's `dock` to what its face's sensors read (None when no face is in reach)."""
         if self._steps % CANDIDATE_EVERY == 0:
             self.candidates = _near_pairs({k: v.state[0] for k, v in vehicles.items()}, CANDIDATE_M)
+            for joint in self.joints.values():  # the ground under a rolling pair
+                self._roll(vehicles, joint)
         self._steps += 1
         self.sense = {}
         faces: dict[int, Face] = {}
@@ -142,7 +157,11 @@ class Docking:
             tension = dot(load, fa.normal)
             shear = norm((load[0] - tension * fa.normal[0], load[1] - tension * fa.normal[1],
                           load[2] - tension * fa.normal[2]))
-            if not holding or dock.separates(tension, shear):
+            k = self._blend
+            joint.tension += k * (tension - joint.tension)
+            joint.shear += k * (shear - joint.shear)
+            tension = joint.tension
+            if not holding or dock.separates(tension, joint.shear):
                 self._open(pair)
                 if holding:
                     self.unarmed.add(pair)  # pulled apart: not again until the faces have parted
@@ -163,7 +182,8 @@ class Docking:
             self.world.apply(body_b, fb.centre, (f[0], f[1], f[2]), (0.0, 0.0, 0.0))
             self.world.apply(body_a, fa.centre, (-f[0], -f[1], -f[2]), (0.0, 0.0, 0.0))
         if holding and pair not in self.unarmed and seated(g.lateral, g.angle, g.gap, self.spec):
-            self.joints[pair] = Joint(a, b, self.world.fix(body_a, body_b))
+            self.joints[pair] = Joint(a, b, self.world.fix(body_a, body_b), body_a, body_b)
+            self._roll_bodies(self.joints[pair], fa.centre)
             self._record(a, b, g, 0.0, dock.engaged)
         else:
             self._record(a, b, g, math.nan, 0)
@@ -191,6 +211,20 @@ class Docking:
         joint = self.joints.pop(pair, None)
         if joint is not None:
             self.world.unfix(joint.constraint)
+            for body in (joint.body_a, joint.body_b):
+                self.world.set_rolling_resistance(body, 0.0, self.radius)
+
+    def _roll(self, vehicles: Mapping[int, Docker], joint: Joint) -> None:
+        va = vehicles.get(joint.parent)
+        if va is not None:
+            self._roll_bodies(joint, va.state[0])
+
+    def _roll_bodies(self, joint: Joint, position: Vec) -> None:
+        c_rr = self.c_rr_at(position)
+        if c_rr != joint.c_rr:
+            joint.c_rr = c_rr
+            for body in (joint.body_a, joint.body_b):
+                self.world.set_rolling_resistance(body, c_rr, self.radius)
 
 
 def _near_pairs(positions: dict[int, Vec], radius: float) -> list[tuple[int, int]]:

@@ -50,6 +50,10 @@ AIRFRAME = [
     fparam("SIM_DRAG_L", 0.2, 0.0, 1.0, "m", "Drag radius l of the cylindrical shell"),
     fparam("SIM_DRAG_W", 0.4, 0.0, 2.0, "m", "Drag width w of the cylinder"),
     fparam("SIM_FRICTION", 0.8, 0.0, 2.0, "", "Ground friction coefficient"),
+    # Rolling resistance (Dynamic model): tau = C_rr (r . n) l, from 0.01 on consolidated soil to
+    # 0.2 on loose sand. The pad is consolidated; the hills beyond are declared sandier.
+    fparam("SIM_CRR_PAD", 0.01, 0.0, 0.5, "", "Rolling resistance coefficient C_rr of the pad"),
+    fparam("SIM_CRR_HILLS", 0.1, 0.0, 0.5, "", "Rolling resistance coefficient C_rr of the terrain beyond the pad"),
     # Battery: "three-cell Li-ion, 2200 mAh"
     iparam("SIM_BAT_CELLS", 3, 1, 12, "", "Battery cells in series"),
     fparam("SIM_BAT_CAP", 2200.0, 10.0, 100000.0, "mAh", "Battery capacity"),

@@ -30,7 +30,7 @@ class PemSpec:
     powered_n: float = 0.0  # one PEM, powered (report: about 0 N)
     gap0_m: float = 0.003  # the gap at which the pull has fallen to a quarter
     latch_gap_m: float = 0.002  # seated in the funnels: the dock is a joint from here
-    lateral_tol_m: float = 0.06  # the funnels' lateral capture (declared: the report gives none)
+    lateral_tol_m: float = 0.08  # the funnels' lateral capture (declared: the report gives none)
     seat_tol_m: float = 0.005  # the funnels' pins in their sockets: seated
     angle_tol_rad: float = math.radians(10.0)  # the funnels' angular capture
     shear_n: float = 60.0  # the shear the funnels carry before they ride out (declared)

@@ -1,4 +1,5 @@
-"""The Titan scene the SIM_* parameters declare: terrain, the pybullet world and the lava tube.
+"""The Titan scene the SIM_* parameters declare: terrain, the pybullet world, the lava tube and
+the docking model of the Cobots' faces.
 
 The terrain grid grows beyond its default when the tube (plus a margin of ground) does not fit
 on it, and stays flat (ground level) under the tube as on the pad. Growth costs start-up time:
@@ -9,9 +10,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Callable, Mapping
 
 from sim_bridge.cave import Cave
+from sim_bridge.docking import Docking
+from sim_bridge.pem import PemSpec
 from sim_bridge.terrain import DEFAULT_SIZE_M, Terrain
 from sim_bridge.world import World
 
@@ -23,6 +26,7 @@ class Scene:
     terrain: Terrain
     world: World
     cave: Cave | None
+    docking: Docking  # the Cobots' docking faces in this world
 
 
 def terrain_size(cave: Cave | None) -> float:
@@ -30,6 +34,12 @@ def terrain_size(cave: Cave | None) -> float:
     if cave is None:
         return DEFAULT_SIZE_M
     return max(DEFAULT_SIZE_M, 2.0 * math.ceil(cave.extent() + GROUND_MARGIN_M))
+
+
+def rolling_resistance(params: Mapping[str, float], terrain: Terrain) -> Callable[[tuple[float, float, float]], float]:
+    """The ground's C_rr at a position (ENU): the pad's within its flat square, the hills' beyond."""
+    half, pad, hills = terrain.flat_half_side(), params["SIM_CRR_PAD"], params["SIM_CRR_HILLS"]
+    return lambda p: pad if abs(p[0]) <= half and abs(p[1]) <= half else hills
 
 
 def build_scene(params: Mapping[str, float], dt: float) -> Scene:
@@ -40,4 +50,6 @@ def build_scene(params: Mapping[str, float], dt: float) -> Scene:
     world = World(dt, params["SIM_GRAVITY"], terrain)
     if cave is not None:
         world.add_tunnel(cave)
-    return Scene(terrain, world, cave)
+    docking = Docking(world, PemSpec(), params["SIM_SIZE_Z"] / 2, dt, rolling_resistance(params, terrain),
+                      params["SIM_SIZE_Y"] / 2)
+    return Scene(terrain, world, cave, docking)

@@ -119,6 +119,13 @@ class World:
                          localInertiaDiagonal=inertia, physicsClientId=self._client)
         return body
 
+    def set_rolling_resistance(self, body: int, c_rr: float, radius: float) -> None:
+        """A rolling body's resistance on the ground, the report's tau = C_rr (r . n) l: Bullet's
+        rolling friction is a length (torque over normal force) that it combines with the other
+        body's friction, here the ground's. It costs Bullet about as much as the contact itself
+        (a resting Cobot 6 -> 11 us a step), so only what rolls has it."""
+        self._p.changeDynamics(body, -1, rollingFriction=c_rr * radius / GROUND_FRICTION, physicsClientId=self._client)
+
     def place(self, body: int, position: Vec, q_wxyz: tuple[float, float, float, float]) -> None:
         """Put a body at a pose (FLU in ENU), at rest."""
         w, x, y, z = q_wxyz

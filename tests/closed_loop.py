@@ -16,7 +16,26 @@ from sim_bridge.scene import build_scene
 from sim_bridge.vehicle import SimVehicle
 
 
-class ClosedLoop:
+class Stepping:
+    """A loop on simulation time: `step()` advances one HIL step of `dt_usec`."""
+
+    time_usec: int
+    dt_usec: int
+
+    def step(self) -> None:
+        raise NotImplementedError
+
+    def run(self, seconds: float, until=None) -> bool:
+        """Step for `seconds` of simulation time, or until `until()` is true (returns True then)."""
+        end = self.time_usec + int(seconds * 1e6)
+        while self.time_usec < end:
+            self.step()
+            if until is not None and until():
+                return True
+        return until is None
+
+
+class ClosedLoop(Stepping):
     def __init__(self, sim_overrides: dict | None = None, fsw_overrides: dict | None = None, soc: float = 1.0):
         self.sim_params = ParamStore(SIM_PARAMS)
         for k, v in (sim_overrides or {}).items():
@@ -44,15 +63,6 @@ class ClosedLoop:
         self.vehicle.apply_controls(self.dt_usec * 1e-6)
         self.world.step()
         self.time_usec += self.dt_usec
-
-    def run(self, seconds: float, until=None) -> bool:
-        """Step for `seconds` of simulation time, or until `until()` is true (returns True then)."""
-        end = self.time_usec + int(seconds * 1e6)
-        while self.time_usec < end:
-            self.step()
-            if until is not None and until():
-                return True
-        return until is None
 
     @property
     def altitude(self) -> float:

@@ -26,14 +26,16 @@ class Command:
     command: int
     params: tuple[float, float, float, float, float, float, float]  # param1..7; 5, 6 as degrees
     frame: int  # COMMAND_INT's frame; MAV_FRAME_GLOBAL for COMMAND_LONG
+    source: tuple[int, int] = (0, 0)  # the sender's system and component
 
 
 def command_of(msg) -> Command:
+    source = (msg.get_srcSystem(), msg.get_srcComponent())
     if msg.get_msgId() == mav.MAVLINK_MSG_ID_COMMAND_INT:
         return Command(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.x * 1e-7, msg.y * 1e-7, msg.z),
-                       msg.frame)
+                       msg.frame, source)
     return Command(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7),
-                   mav.MAV_FRAME_GLOBAL)
+                   mav.MAV_FRAME_GLOBAL, source)
 
 
 def nav_state_of(main_mode: int, sub_mode: int) -> NavState | None:
@@ -59,6 +61,9 @@ class CommandHandler:
             mav.MAV_CMD_DO_SET_MODE: self._set_mode,
             mav.MAV_CMD_DO_REPOSITION: self._reposition,
             mav.MAV_CMD_SS_COMM_CHAIN: self._comm_chain,
+            mav.MAV_CMD_SS_DOCK: lambda c: self.fsw.docking.dock(c.params[0], c.params[1], c.source[0], c.source,
+                                                                 self.fsw.now),
+            mav.MAV_CMD_SS_UNDOCK: lambda c: self.fsw.docking.undock(c.source[0], self.fsw.now),
             mav.MAV_CMD_DO_PAUSE_CONTINUE: self._pause_continue,
             mav.MAV_CMD_MISSION_START: self._mission_start,
             mav.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_mission_current,

@@ -110,9 +110,12 @@ BASE_TABLE: dict[tuple[DockState, DockEvent], DockState] = {
 
 # Simulated seconds a state may last before it fails (a failure retries or gives up).
 TIMEOUT_S: dict[DockState, float] = {
-    S.APPROACH: 60.0, S.ALIGN: 20.0, S.DESCEND: 20.0, S.TURN_OVER: 15.0, S.WAIT_PARTNER: 180.0, S.LATCH: 3.0,
+    S.APPROACH: 60.0, S.ALIGN: 30.0, S.DESCEND: 20.0, S.TURN_OVER: 15.0, S.WAIT_PARTNER: 180.0, S.LATCH: 3.0,
     S.VERIFY: 8.0, S.RELEASE: 3.0, S.SEPARATE: 15.0, S.RIGHT: 15.0,
 }
+# The base follows its partner's attempts (it retries when the partner does, and gives up when the
+# partner tells it): its own time-outs in contact are only a backstop for a partner that vanished.
+BASE_TIMEOUT_S: dict[DockState, float] = {**TIMEOUT_S, S.LATCH: 20.0, S.VERIFY: 30.0}
 # The states whose failure is worth another attempt from the alignment.
 RETRIED = frozenset({S.DESCEND, S.LATCH, S.VERIFY})
 
@@ -202,6 +205,6 @@ class Docking:
 
     def tick(self, now: int) -> None:
         """Fail a state that has lasted beyond its time-out."""
-        limit = TIMEOUT_S.get(self.state)
+        limit = (TIMEOUT_S if self.role is DockRole.ACTIVE else BASE_TIMEOUT_S).get(self.state)
         if limit is not None and now - self.entered_at > limit * 1e6:
             self.fail(f"{self.state.value} timed out after {limit:g} s", now)

@@ -6,7 +6,8 @@ UNSUPPORTED for the rest. FAILURE_TYPE_OK clears a unit; a new type replaces the
 Param3 is the 1-based instance, 0 all; a Cobot has one of each sensor and CA_ROTORn_* motors.
 
 Here the sensors are failed on the step as the flight software receives it (`apply_sensors`,
-ground truth untouched) and the motors on the outputs it answers (`apply_outputs`). Random
+ground truth untouched), the motors on the outputs it answers (`apply_outputs`) and the docking
+magnets on their power output (`apply_magnets`). Random
 failures draw from one seeded generator, so a run is repeatable.
 """
 
@@ -31,6 +32,7 @@ GPS = mav.FAILURE_UNIT_SENSOR_GPS  # the navigation fix (HIL_GPS)
 BATTERY = mav.FAILURE_UNIT_SYSTEM_BATTERY
 MOTOR = mav.FAILURE_UNIT_SYSTEM_MOTOR
 MAVLINK_SIGNAL = mav.FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL
+DOCK_LATCH = mav.FAILURE_UNIT_SS_DOCK_LATCH  # the dialect's unit: the docking magnets
 
 OK = mav.FAILURE_TYPE_OK
 OFF = mav.FAILURE_TYPE_OFF
@@ -54,6 +56,7 @@ SUPPORTED: dict[int, frozenset[int]] = {
     BATTERY: frozenset({OFF, WRONG}),
     MOTOR: frozenset({OFF, STUCK}),
     MAVLINK_SIGNAL: frozenset({OFF}),
+    DOCK_LATCH: frozenset({OFF, STUCK}),  # OFF: the magnets never hold (powered); STUCK: they never let go
 }
 
 SLOW_DIVIDER = 5  # a slow sensor delivers one sample in five: IMU at 50 Hz, the fix at 2 Hz
@@ -78,7 +81,7 @@ def _name(enum: str, value: int) -> str:
     entry = mav.enums[enum].get(value)
     if entry is None or entry.name.endswith("ENUM_END"):
         return f"#{value}"
-    for prefix in ("FAILURE_UNIT_SENSOR_", "FAILURE_UNIT_SYSTEM_", "FAILURE_TYPE_"):
+    for prefix in ("FAILURE_UNIT_SENSOR_", "FAILURE_UNIT_SYSTEM_", "FAILURE_UNIT_SS_", "FAILURE_TYPE_"):
         if entry.name.startswith(prefix):
             return entry.name[len(prefix):].lower()
     return entry.name.lower()
@@ -179,6 +182,16 @@ class FailureInjector:
             else:
                 out[i] = cast(float, self._last.setdefault(key, value))
         return out
+
+    def apply_magnets(self, powered: bool) -> bool:
+        """The docking magnets' power as the failed latch takes it: OFF keeps them powered (they
+        never hold), STUCK unpowered (they never release)."""
+        kind = self._failures.get((DOCK_LATCH, 1)) if self._failures else None
+        if kind == OFF:
+            return True
+        if kind == STUCK:
+            return False
+        return powered
 
     def _sensor(self, unit: int, value):
         """One sensor's value this step (None: no data), through its failure if it has one."""

@@ -17,6 +17,7 @@ from fsw.core.bus import Topic
 from fsw.core.params import ParamStore
 from fsw.core.schedule import Module, Schedule
 from fsw.cobot.commander import Commander
+from fsw.cobot.dock_control import DockControl
 from fsw.cobot.estimator import Estimator
 from fsw.cobot.failure_detector import FailureDetector
 from fsw.cobot.failure_injection import FailureInjector
@@ -38,7 +39,7 @@ POSITION_DIVIDER = 5  # 50 Hz, as the flight modes that feed it
 
 
 class FlightSoftware:
-    def __init__(self, params: ParamStore, statustext: Callable[[int, str], None], seed: int = 0):
+    def __init__(self, params: ParamStore, statustext: Callable[[int, str], None], seed: int = 0, sysid: int = 1):
         self.p = params
         self.statustext = statustext
         bus = self.bus = CobotBus()
@@ -51,6 +52,7 @@ class FlightSoftware:
         self.failure_detector = FailureDetector(params)
         self.sensor_input = SensorInjection(bus, self.injector)
         self.commander_module = CommanderModule(bus, params, self.commander, self.manual, self.offboard)
+        self.docking = DockControl(bus, params, sysid, self.commander, statustext)
         self.modes = FlightModes(bus, params, self.commander, self.manual, self.offboard, statustext)
         self.navigator = self.modes.navigator
         self.position = PositionControl(bus, params)
@@ -63,6 +65,7 @@ class FlightSoftware:
             (EstimatorModule(bus, self.estimator), 1),
             (BatteryModule(bus, BatteryEstimator(params)), 1),
             (self.commander_module, COMMANDER_DIVIDER),
+            (self.docking, POSITION_DIVIDER),
             (self.modes, POSITION_DIVIDER),
             (TakeoffGate(bus, params), 1),
             (self.position, POSITION_DIVIDER),
@@ -115,6 +118,10 @@ class FlightSoftware:
         state = self.bus.vehicle_state.latest
         if state is not None:
             self.commander_module.refresh(self.now, state)
+
+    def magnets_powered(self) -> bool:
+        """The docking magnets' power output, through an injected latch failure."""
+        return self.injector.apply_magnets(self.bus.magnets_powered.latest)
 
     def step(self, s: SensorStep) -> tuple[list[float], bool]:
         """One HIL step: the motor outputs delivered and whether the vehicle is armed."""

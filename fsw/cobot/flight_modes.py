@@ -43,6 +43,7 @@ class FlightModes(Module):
         self.manual_flight = ManualFlight(params)
         self._flown: NavState | None = None
         self._mission_home: Home | None = None  # the home the feasibility was checked against
+        self._docking = False  # flying the docking module's setpoint
 
     def update(self, now: int, dt: float) -> None:
         bus = self.bus
@@ -70,6 +71,14 @@ class FlightModes(Module):
             self.navigator.enter(mode, state, self.bus.home.latest)
 
     def _setpoint(self, mode: NavState, state: VehicleState, now: int, dt: float):
+        dock = self.bus.dock_setpoint.latest
+        if mode is NavState.AUTO_LOITER and dock is not None:
+            self._docking = True
+            return dock
+        if self._docking:  # the manoeuvre ended: hold where it left the vehicle
+            self._docking = False
+            if mode is NavState.AUTO_LOITER:
+                self.navigator.enter(mode, state, self.bus.home.latest)
         if mode in MANUAL_MODES:
             return self.manual_flight.update(mode, self.manual.sticks or CENTRED, state, dt)
         if mode is NavState.OFFBOARD and self.offboard.setpoint is not None:

@@ -15,8 +15,10 @@ from pathlib import Path
 from typing import Callable
 
 from fsw.core.mavlink import (
-    RESULT_ACCEPTED, Codec, MAVLinkMessage, frame_target, mav, param_value_from_wire, param_value_to_wire,
+    RESULT_ACCEPTED, RESULT_IN_PROGRESS, Codec, MAVLinkMessage, frame_target, mav, param_value_from_wire,
+    param_value_to_wire,
 )
+from fsw.core.keys import is_cobot
 from fsw.core.params import INT, ParamError, ParamStore
 from fsw.cobot.commands import CommandHandler, command_of
 from fsw.cobot.flight import FlightSoftware
@@ -32,18 +34,21 @@ log = logging.getLogger("mavlink")
 AUTOPILOT_COMPONENT = mav.MAV_COMP_ID_AUTOPILOT1
 STATUSTEXT_LEN = 50
 MISSION_CURRENT_INTERVAL_S = 1.0  # PX4's mission manager sends MISSION_CURRENT once a second
+PARTNER_STATUS_US = 100_000  # SS_DOCK_STATUS to a docking partner at 10 Hz
 # Commands PX4 also takes when addressed to every system (target_system 0).
 BROADCAST_COMMANDS = frozenset({mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, mav.MAV_CMD_REQUEST_PROTOCOL_VERSION})
 
 
 class MavlinkEndpoint:
     def __init__(self, sysid: int, fsw: FlightSoftware, params: ParamStore, send: Callable[[bytes], None],
-                 mission_path: Path | None = None):
+                 mission_path: Path | None = None, send_to: Callable[[int, bytes], None] | None = None):
         self.sysid = sysid
         self.fsw = fsw
         self.params = params
         self.codec = Codec(sysid, AUTOPILOT_COMPONENT)
         self._send = send
+        # frames for another Cobot (a docking partner); without a radio of its own, the one link
+        self._send_to: Callable[[int, bytes], None] = send_to or (lambda sysid, frame: send(frame))
         self.ignored = 0
         self._text_id = 0
         self.telemetry = Telemetry(sysid, self.codec, fsw.bus, params, self.send)
@@ -53,9 +58,14 @@ class MavlinkEndpoint:
         self.telemetry.add_builder(mav.MAVLINK_MSG_ID_MISSION_CURRENT, self._mission_current, MISSION_CURRENT_INTERVAL_S)
         self.missions.on_change(self._mission_changed)
         fsw.modes.load_mission(self.missions.items(MISSION), self.missions.current_seq, True)
+        fsw.docking.send_command = self._command_to_cobot
+        fsw.docking.final_answer = self._final_answer
+        self._next_partner_status = 0
         self._inputs: dict[int, Callable[[MAVLinkMessage], None]] = {
             mav.MAVLINK_MSG_ID_COMMAND_LONG: self._command,
             mav.MAVLINK_MSG_ID_COMMAND_INT: self._command,
+            mav.MAVLINK_MSG_ID_COMMAND_ACK: self._command_ack,
+            mav.MAVLINK_MSG_ID_SS_DOCK_STATUS: self._dock_status,
             mav.MAVLINK_MSG_ID_PARAM_REQUEST_LIST: self._param_list,
             mav.MAVLINK_MSG_ID_PARAM_REQUEST_READ: self._param_read,
             mav.MAVLINK_MSG_ID_PARAM_SET: self._param_set,
@@ -88,7 +98,8 @@ class MavlinkEndpoint:
         return self.telemetry.custom_mode()
 
     def after_step(self, now_usec: int) -> None:
-        """Once per simulation step: mission progress, protocol time-outs, due streams."""
+        """Once per simulation step: mission progress, protocol time-outs, due streams, and the
+        docking status a partner flies by."""
         runner = self.fsw.navigator.mission
         reached = runner.drain_reached()
         for seq in reached:
@@ -98,6 +109,12 @@ class MavlinkEndpoint:
             self.send(self._mission_current())
         self.mission.tick(now_usec)
         self.telemetry.run_streams(now_usec)
+        dock = self.fsw.bus.dock_status.latest
+        if dock.partner and dock.state != mav.SS_DOCK_STATE_IDLE and now_usec >= self._next_partner_status:
+            self._next_partner_status = now_usec + PARTNER_STATUS_US
+            status = self.telemetry.dock_status()
+            if status is not None:
+                self._send_to(dock.partner, self.codec.encode(status))
 
     # --- input ------------------------------------------------------------------------------
     def handle(self, msg: MAVLinkMessage) -> None:
@@ -121,11 +138,36 @@ class MavlinkEndpoint:
             self.ignored += 1  # PX4 evaluate_target_ok: a command must name this system
             return
         answer = self.commands.execute(command_of(msg))
-        self.send(self.codec.mav.command_ack_encode(msg.command, answer.result, 0, 0, msg.get_srcSystem(),
-                                                    msg.get_srcComponent()))
-        if answer.reason:
-            severity = mav.MAV_SEVERITY_CRITICAL if answer.result != RESULT_ACCEPTED else mav.MAV_SEVERITY_INFO
-            self.statustext(severity, answer.reason)
+        self._answer((msg.get_srcSystem(), msg.get_srcComponent()), msg.command, answer.result, answer.reason)
+
+    def _answer(self, to: tuple[int, int], command: int, result: int, reason: str) -> None:
+        """COMMAND_ACK, and the reason as a STATUSTEXT; a Cobot that asked hears it directly."""
+        ack = self.codec.mav.command_ack_encode(command, result, 0, 0, to[0], to[1])
+        if is_cobot(to[0]) and to[0] != self.sysid:
+            self._send_to(to[0], self.codec.encode(ack))
+        else:
+            self.send(ack)
+        if reason:
+            ok = result in (RESULT_ACCEPTED, RESULT_IN_PROGRESS)
+            self.statustext(mav.MAV_SEVERITY_INFO if ok else mav.MAV_SEVERITY_CRITICAL, reason)
+
+    def _final_answer(self, to: tuple[int, int], command: int, result: int, reason: str) -> None:
+        """The answer to a long-running command acknowledged IN_PROGRESS (the dock)."""
+        self._answer(to, command, result, reason)
+
+    def _command_to_cobot(self, target: int, command: int, p1: float, p2: float) -> None:
+        self._send_to(target, self.codec.encode(self.codec.mav.command_long_encode(
+            target, AUTOPILOT_COMPONENT, command, 0, p1, p2, 0.0, 0.0, 0.0, 0.0, 0.0)))
+
+    def _command_ack(self, msg: MAVLinkMessage) -> None:
+        """A Cobot's answer to a request of this one's (the docking partner's)."""
+        if is_cobot(msg.get_srcSystem()):
+            self.fsw.docking.partner_answered(msg.get_srcSystem(), msg.command, msg.result)
+
+    def _dock_status(self, msg: MAVLinkMessage) -> None:
+        source = msg.get_srcSystem()
+        if is_cobot(source) and source != self.sysid:
+            self.fsw.docking.partner_status(source, msg, self.fsw.now)
 
     # --- offboard and manual control ------------------------------------------------------------
     def _position_target(self, msg: MAVLinkMessage) -> None:

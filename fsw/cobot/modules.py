@@ -211,7 +211,8 @@ class RateControl(Module):
 
 
 class Allocation(Module):
-    """Collective and torques to motor outputs; zero while not flying."""
+    """Collective and torques to motor outputs; zero while not flying; the turtle's outputs while it
+    turns over on the ground (PX4's allocation takes a direct actuator setpoint the same way)."""
     name = "control_allocator"
 
     def __init__(self, bus: CobotBus, params: ParamStore):
@@ -227,6 +228,10 @@ class Allocation(Module):
     def update(self, now: int, dt: float) -> None:
         bus = self.bus
         state = bus.vehicle_state.latest
+        turtle = bus.turtle.latest
+        if turtle is not None and bus.vehicle_status.latest.armed:  # turning over on the ground
+            bus.actuator_controls.publish(turtle)
+            return
         if bus.spool.latest is not Spool.FLYING or state is None:
             if bus.actuator_controls.latest is not self.idle:
                 bus.actuator_controls.publish(self.idle)

@@ -53,10 +53,12 @@ class CobotNode:
     def __init__(self, sysid: int, params: ParamStore, air: Air, run_dir: Path | None = None):
         self.sysid = sysid
         self.node = cobot_node(sysid)
-        self.fsw = FlightSoftware(params, lambda severity, text: self.endpoint.statustext(severity, text), seed=sysid)
+        self.fsw = FlightSoftware(params, lambda severity, text: self.endpoint.statustext(severity, text), seed=sysid,
+                                  sysid=sysid)
         self._outbox: list[bytes] = []
+        self._to_cobots: dict[int, list[bytes]] = {}  # frames for other Cobots (a docking partner), by system id
         mission_path = run_dir / "state" / f"{self.node}.mission.json" if run_dir is not None else None
-        self.endpoint = MavlinkEndpoint(sysid, self.fsw, params, self._outbox.append, mission_path)
+        self.endpoint = MavlinkEndpoint(sysid, self.fsw, params, self._outbox.append, mission_path, self._to_cobot)
         self.tlog = TlogWriter(run_dir / "logs" / f"{self.node}.tlog", time.time_ns() // 1000) if run_dir else None
         self.radio = RadioPort(self.node, sysid, sysid, air)
         self.endpoint.telemetry.add_builder(mav.MAVLINK_MSG_ID_RADIO_STATUS, self._radio_status, RADIO_STATUS_PERIOD_S)
@@ -86,8 +88,13 @@ class CobotNode:
                 log.exception("error handling %s", msg.get_type())
         self._flush(silent)
 
+    def _to_cobot(self, sysid: int, frame: bytes) -> None:
+        self._to_cobots.setdefault(sysid, []).append(frame)
+
     def _flush(self, silent: bool) -> None:
         """Send the outbox; a Cobot whose signal was already failed sends nothing."""
+        if self._to_cobots:
+            self._flush_to_cobots(silent)
         if not self._outbox:
             return
         if silent and self.fsw.injector.mavlink_signal_off:
@@ -99,6 +106,17 @@ class CobotNode:
             if not self.radio.send(b"".join(self._outbox), HOMEBASE_SYSID):
                 self.radio_queue_full += 1
         self._outbox.clear()
+
+    def _flush_to_cobots(self, silent: bool) -> None:
+        for sysid, frames in self._to_cobots.items():
+            if silent and self.fsw.injector.mavlink_signal_off:
+                self.silenced += len(frames)
+                continue
+            for frame in frames:
+                self._log(frame)
+            if not self.radio.send(b"".join(frames), sysid):
+                self.radio_queue_full += 1
+        self._to_cobots.clear()
 
     def _log(self, frame: bytes | bytearray) -> None:
         if self.tlog is not None:
@@ -113,7 +131,7 @@ class CobotNode:
             return None
         self._datagram, self._time_usec = datagram, step.time_usec
         controls, armed = self.fsw.step(step)
-        return encode_actuators(self.endpoint.codec, step.time_usec, controls, armed)
+        return encode_actuators(self.endpoint.codec, step.time_usec, controls, armed, self.fsw.magnets_powered())
 
     def after_step(self) -> bytes | None:
         """The work of the step that the simulator need not wait for: radio, telemetry, logs.

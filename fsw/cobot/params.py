@@ -8,8 +8,8 @@ ratio near 50), the default is re-tuned for the Cobot and the description says s
 from __future__ import annotations
 
 from fsw.core.params import ParamSpec, iparam
-from fsw.cobot import commander, estimator, failsafe, failure_detector, failure_injection, land_detector, manual_control
-from fsw.cobot import navigator, power
+from fsw.cobot import commander, dock_control, docking, estimator, failsafe, failure_detector, failure_injection
+from fsw.cobot import land_detector, manual_control, navigator, power
 from fsw.cobot.control import allocation, attitude, position, rate
 
 SYSTEM = [
@@ -20,4 +20,5 @@ SYSTEM = [
 # Each module declares its parameters beside its code; a Cobot's store holds them all.
 ALL: list[ParamSpec] = (allocation.PARAMS + rate.PARAMS + attitude.PARAMS + position.PARAMS + navigator.PARAMS
                         + failsafe.PARAMS + failure_detector.PARAMS + commander.PARAMS + land_detector.PARAMS
-                        + SYSTEM + power.PARAMS + estimator.PARAMS + failure_injection.PARAMS + manual_control.PARAMS)
+                        + SYSTEM + power.PARAMS + estimator.PARAMS + failure_injection.PARAMS + manual_control.PARAMS
+                        + docking.PARAMS + dock_control.PARAMS)

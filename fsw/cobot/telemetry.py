@@ -33,6 +33,7 @@ DEFAULT_STREAMS: dict[int, float] = {
     mav.MAVLINK_MSG_ID_HOME_POSITION: 2.0,
     mav.MAVLINK_MSG_ID_ALTITUDE: 1.0,
     mav.MAVLINK_MSG_ID_VFR_HUD: 1 / 4,
+    mav.MAVLINK_MSG_ID_SS_DOCK_STATUS: 1.0,  # the dialect's: not PX4's
 }
 
 _SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL | mav.MAV_SYS_STATUS_SENSOR_3D_MAG
@@ -87,6 +88,7 @@ class Telemetry:
             mav.MAVLINK_MSG_ID_ALTITUDE: self._altitude,
             mav.MAVLINK_MSG_ID_VFR_HUD: self._vfr_hud,
             mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
+            mav.MAVLINK_MSG_ID_SS_DOCK_STATUS: self.dock_status,
         }
 
     def add_builder(self, mid: int, builder: Callable[[], Built], interval_s: float | None = None) -> None:
@@ -286,6 +288,18 @@ class Telemetry:
         throttle = int(round(min(max(self._thrust(), 0.0), 1.0) * 100))
         return self.codec.wire_frame(VFR_HUD, VFR_HUD.struct.pack(
             ground, ground, s.alt, -s.vel[2], int(round(math.degrees(s.yaw) % 360)), throttle))
+
+    def dock_status(self) -> MAVLinkMessage | None:
+        """SS_DOCK_STATUS: the docking state and where this Cobot is (its partner flies by it)."""
+        bus = self.bus
+        s, d = bus.vehicle_state.latest, bus.dock_status.latest
+        if s is None:
+            return None
+        return self.codec.mav.ss_dock_status_encode(
+            s.time_usec, int(round(s.lat * 1e7)), int(round(s.lon * 1e7)), int(round(s.alt * 1000)), d.joint_force,
+            d.strength, d.gap, d.partner, d.state, d.role, d.engaged, d.retries_left,
+            int(round(math.degrees(s.yaw) % 360 * 100)) % 36000, int(bus.landed_state.latest),
+            int(bus.vehicle_status.latest.armed))
 
     def _thrust(self) -> float:
         """The collective asked of the rotors (0 while they do not turn)."""

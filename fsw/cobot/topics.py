@@ -237,6 +237,22 @@ class Spool(Enum):
 
 
 @dataclass(slots=True)
+class DockStatus:
+    """The docking module's output (SS_DOCK_STATUS): its machine's state, and what it holds."""
+    state: int  # SS_DOCK_STATE
+    role: int  # SS_DOCK_ROLE
+    partner: int
+    engaged: int  # magnets holding a seated dock
+    joint_force: float  # N, positive pulling apart; NaN when not latched
+    strength: float  # N the engaged magnets hold
+    gap: float  # m to the partner's face, NaN when none is in reach
+    retries_left: int
+
+
+IDLE_DOCK = DockStatus(0, 0, 0, 0, float("nan"), 0.0, float("nan"), 0)
+
+
+@dataclass(slots=True)
 class FailureStatus:
     """The failure detector's output (PX4 failure_detector_status)."""
     attitude: bool
@@ -273,6 +289,11 @@ class CobotBus:
         self.actuator_outputs: Topic[list[float]] = Topic("actuator_outputs", [])  # delivered (after injection)
         self.failure: Topic[FailureStatus] = Topic("failure_detector_status", FailureStatus(False, False))
         self.land_detected: Topic[bool] = Topic("vehicle_land_detected", True)
+        self.dock_status: Topic[DockStatus] = Topic("dock_status", IDLE_DOCK)
+        # the docking manoeuvre's setpoint, flown in AUTO_LOITER instead of the hold point (None: none)
+        self.dock_setpoint: Topic[PositionSetpoint | None] = Topic("dock_setpoint", None)
+        self.turtle: Topic[list[float] | None] = Topic("turtle_outputs", None)  # motor outputs turning it over
+        self.magnets_powered: Topic[bool] = Topic("dock_magnets", False)  # powered: released
         self.landed_state: Topic[LandedState] = Topic("landed_state", LandedState.ON_GROUND)
 
     @property

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from fsw.core.keys import DEFAULT_SWARM, MAX_COBOT_ID, Keys
+from fsw.core.keys import DEFAULT_SWARM, MAX_COBOT_ID, Keys, is_cobot
 from fsw.core.transport import DEFAULT_ENDPOINT
 
 
@@ -45,7 +45,7 @@ def sysid(text: str) -> int:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if not 1 <= value <= MAX_COBOT_ID:
+    if not is_cobot(value):
         raise argparse.ArgumentTypeError(f"system id {value} outside 1..{MAX_COBOT_ID}")
     return value
 

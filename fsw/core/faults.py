@@ -23,7 +23,7 @@ import struct
 from dataclasses import dataclass, replace
 from typing import Iterable, Iterator, Mapping
 
-from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, MAX_COBOT_ID, radio_node_name, sysid_of_cobot_node
+from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, MAX_COBOT_ID, is_cobot, radio_node_name, sysid_of_cobot_node
 from fsw.core.mavlink import Codec, MAVLinkMessage, mav
 
 ALL_NODES = 0
@@ -63,7 +63,7 @@ def parse_node(text: str) -> int:
     if name == HOMEBASE_NODE:
         return HOMEBASE_SYSID
     cobot = sysid_of_cobot_node(name)
-    if cobot is not None and 1 <= cobot <= MAX_COBOT_ID:
+    if cobot is not None and is_cobot(cobot):
         return cobot
     if not (name.isdigit() and 1 <= int(name) <= HOMEBASE_SYSID):
         raise FaultError(f"unknown node {text!r}: use cobot-1..cobot-{MAX_COBOT_ID}, homebase, a system id or all")

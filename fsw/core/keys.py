@@ -76,6 +76,10 @@ HOMEBASE_SYSID = 200  # the Home-base's MAVLink system id, also its number as a 
 SIM_SYSID = 251  # source id of the sim bridge's HIL frames; never seen on a ground-control link
 
 
+def is_cobot(sysid: int) -> bool:
+    return 1 <= sysid <= MAX_COBOT_ID
+
+
 def radio_node_name(node: int) -> str:
     """The node name of a radio node number (a MAVLink system id)."""
     return HOMEBASE_NODE if node == HOMEBASE_SYSID else cobot_node(node)

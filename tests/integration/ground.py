@@ -20,6 +20,7 @@ from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 
 from fsw.core.clock import SimClock  # noqa: E402
+from fsw.core.dialect import shapeshifter  # noqa: E402
 from fsw.core.keys import Keys  # noqa: E402
 from fsw.core.mavlink import Codec, DatagramParser, mav, px4_custom_mode  # noqa: E402
 from fsw.core.tlog import read_tlog  # noqa: E402
@@ -231,6 +232,9 @@ class Gcs:
         self.sysid = sysid
         self.conn = mavutil.mavlink_connection(f"udpin:0.0.0.0:{api_port(sysid)}", source_system=255,
                                                source_component=190)
+        # the Shapeshifter dialect, so that its own messages (SS_DOCK_STATUS...) are read too
+        self.conn.mav = shapeshifter.MAVLink(self.conn, srcSystem=255, srcComponent=190)
+        self.conn.mav.robust_parsing = True
         self._beat = threading.Event()
         self._beat.set()
         self._closed = threading.Event()

@@ -3,7 +3,7 @@
 import pytest
 
 from fsw.cobot.docking import (
-    ACTIVE_TABLE, BASE_TABLE, RETRIED, TIMEOUT_S, Docking, DockEvent, DockRole, DockState,
+    ACTIVE_TABLE, BASE_TABLE, BASE_TIMEOUT_S, RETRIED, TIMEOUT_S, Docking, DockEvent, DockRole, DockState,
 )
 
 S, E = DockState, DockEvent
@@ -93,18 +93,22 @@ def test_the_base_waits_again_after_a_failed_lift_test():
 
 
 def test_every_timed_state_fails_after_its_time_out():
-    for role, table in ((DockRole.ACTIVE, ACTIVE_TABLE), (DockRole.BASE, BASE_TABLE)):
-        states = {s for s, _ in table} & set(TIMEOUT_S)
+    for role, table, limits in ((DockRole.ACTIVE, ACTIVE_TABLE, TIMEOUT_S), (DockRole.BASE, BASE_TABLE, BASE_TIMEOUT_S)):
+        states = {s for s, _ in table} & set(limits)
         for state in states:
             d, texts = machine(retries=0)
             d.start(role, 2, 0)
             d.machine.state = state
             d.entered_at = 0
-            d.tick(int(TIMEOUT_S[state] * SECOND))
+            d.tick(int(limits[state] * SECOND))
             assert d.state is state, (role, state)  # not yet: at the limit
-            d.tick(int(TIMEOUT_S[state] * SECOND) + 1)
+            d.tick(int(limits[state] * SECOND) + 1)
             assert d.state is not state, (role, state)
             assert f"{state.value} timed out" in texts[-1][1]
+
+
+def test_the_base_waits_longer_in_contact_than_its_partner():
+    assert BASE_TIMEOUT_S[S.LATCH] > TIMEOUT_S[S.LATCH] and BASE_TIMEOUT_S[S.VERIFY] > TIMEOUT_S[S.VERIFY]
 
 
 def test_only_the_contact_latch_and_lift_test_are_retried():

@@ -110,7 +110,8 @@ SENSOR_CASES += [(fi.GPS, fi.WRONG), (fi.BATTERY, fi.OFF), (fi.BATTERY, fi.WRONG
 
 
 def test_table_covers_every_supported_combination():
-    cases = set(SENSOR_CASES) | {(fi.MOTOR, fi.OFF), (fi.MOTOR, fi.STUCK), (fi.MAVLINK_SIGNAL, fi.OFF)}
+    cases = set(SENSOR_CASES) | {(fi.MOTOR, fi.OFF), (fi.MOTOR, fi.STUCK), (fi.MAVLINK_SIGNAL, fi.OFF),
+                                 (fi.DOCK_LATCH, fi.OFF), (fi.DOCK_LATCH, fi.STUCK)}
     assert cases == {(u, t) for u, types in fi.SUPPORTED.items() for t in types}
 
 
@@ -245,6 +246,17 @@ def test_mavlink_signal_off_and_ok(inj):
 
 
 # --- refusals ---------------------------------------------------------------------------------
+
+def test_a_failed_latch_keeps_the_magnets_powered_and_a_stuck_one_holding(inj):
+    assert inj.apply_magnets(True) and not inj.apply_magnets(False)  # healthy: as commanded
+    answer = inj.command(fi.DOCK_LATCH, fi.OFF, 0)
+    assert answer.ok and answer.reason == "Injected: dock_latch off, all instances"
+    assert inj.apply_magnets(False)  # they never hold
+    inj.command(fi.DOCK_LATCH, fi.STUCK, 0)
+    assert not inj.apply_magnets(True)  # they never let go
+    inj.command(fi.DOCK_LATCH, fi.OK, 0)
+    assert inj.apply_magnets(True) and not inj.apply_magnets(False)
+
 
 def test_disabled_by_default_is_denied(params):
     inj = FailureInjector(params, seed=1)

@@ -38,7 +38,7 @@ class Pair:
         self.top = self.world.add_shell(MASS, 0.4, 0.4, 0.2, (0.0, 0.0, 2.0), 0.8)
         yaw = math.radians(yaw_deg)
         self.world.place(self.top, (lateral, 0.0, 0.001 + 3 * HALF_H + gap), (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)))
-        self.docking = Docking(self.world, PemSpec(), HALF_H)
+        self.docking = Docking(self.world, PemSpec(), HALF_H, DT, lambda position: 0.01, 0.2)
         self.shells = {1: Shell(self.world, self.base), 2: Shell(self.world, self.top)}
         self.lift = 0.0  # N upward on the top Cobot
 
@@ -103,7 +103,7 @@ def test_beyond_reach_nothing_pulls(pair_at):
 
 
 def test_too_far_off_to_the_side_the_funnels_do_not_seat_it(pair_at):
-    p = pair_at(0.0, lateral=0.09)
+    p = pair_at(0.0, lateral=0.11)
     p.step(250)
     assert not p.docking.joints
 
@@ -122,12 +122,22 @@ def test_a_pull_beyond_the_magnets_hold_separates_the_pair(pair_at):
     p = pair_at(0.01)
     p.step(250)
     p.lift = 300.0  # the joint carries about half of it: 150 N, below the 180 N hold
-    p.step(5)
+    p.step(25)
     assert p.docking.joints
     p.lift = 420.0  # about 210 N on the joint
-    p.step(5)
+    p.step(25)
     assert not p.docking.joints
     assert p.docking.sense.get(2) is None or p.docking.sense[2].latched == 0
+
+
+def test_an_impulse_beyond_the_hold_does_not_open_the_dock(pair_at):
+    p = pair_at(0.01)
+    p.step(250)
+    p.lift = 1000.0  # for one step: a landing's jolt
+    p.step(1)
+    p.lift = 0.0
+    p.step(25)
+    assert p.docking.joints
 
 
 def test_powered_magnets_release_the_dock_at_once(pair_at):
@@ -148,7 +158,22 @@ def test_pairs_are_found_by_distance():
 
 
 def test_the_funnels_centre_a_cobot_that_lands_a_few_centimetres_off(pair_at):
-    p = pair_at(0.01, lateral=0.04)
+    p = pair_at(0.01, lateral=0.07)
     p.step(500)
     assert p.docking.joints
     assert p.docking.sense[2].lateral < 0.01
+
+
+def rolling_friction(p, body):
+    return p.world._p.getDynamicsInfo(body, -1, physicsClientId=p.world._client)[6]
+
+
+def test_a_docked_pair_rolls_against_the_grounds_resistance_and_a_lone_cobot_has_none(pair_at):
+    p = pair_at(0.01)
+    assert rolling_friction(p, p.base) == 0.0  # a lone Cobot rests on its face: no rolling friction to pay for
+    p.step(250)
+    assert p.docking.joints
+    assert rolling_friction(p, p.base) == pytest.approx(0.01 * 0.2) == rolling_friction(p, p.top)  # C_rr l
+    p.power(2, True)
+    p.step(1)
+    assert rolling_friction(p, p.base) == 0.0 == rolling_friction(p, p.top)

@@ -35,7 +35,7 @@ def test_capture_happens_within_a_few_centimetres():
 def test_the_funnels_catch_an_offset_and_seat_only_centred_and_square():
     assert seated(0.004, math.radians(5), 0.001, SPEC)
     assert not seated(0.01, 0.0, 0.001, SPEC) and funnel_guides(0.01, SPEC)  # caught, not yet centred
-    assert not funnel_guides(0.07, SPEC) and not seated(0.07, 0.0, 0.001, SPEC)  # too far off to the side
+    assert not funnel_guides(0.09, SPEC) and not seated(0.09, 0.0, 0.001, SPEC)  # too far off to the side
     assert not funnel_guides(0.003, SPEC)  # centred already
     assert not seated(0.0, math.radians(15), 0.001, SPEC)  # too skewed
     assert not seated(0.0, 0.0, 0.01, SPEC)  # not down yet

@@ -6847,33 +6847,38 @@ setattr(MAVLink_ss_link_stats_message, "name", mavlink_msg_deprecated_name_prope
 
 class MAVLink_ss_dock_status_message(MAVLink_message):
     """
-    A Cobot's docking state, streamed to ground control and to its
-    docking partner.
+    A Cobot's docking state and where it is, broadcast over the radio
+    once a second (ground control and every Cobot in range hear it: a
+    dock command checks its partner against it) and sent to its
+    docking partner at 10 Hz while they dock.
     """
 
     id = MAVLINK_MSG_ID_SS_DOCK_STATUS
     msgname = "SS_DOCK_STATUS"
-    fieldnames = ["time_usec", "joint_force", "strength", "gap", "partner", "state", "role", "magnets_engaged", "retries_left"]
-    ordered_fieldnames = ["time_usec", "joint_force", "strength", "gap", "partner", "state", "role", "magnets_engaged", "retries_left"]
-    fieldtypes = ["uint64_t", "float", "float", "float", "uint8_t", "uint8_t", "uint8_t", "uint8_t", "uint8_t"]
+    fieldnames = ["time_usec", "lat", "lon", "alt", "joint_force", "strength", "gap", "partner", "state", "role", "magnets_engaged", "retries_left", "heading", "landed_state", "armed"]
+    ordered_fieldnames = ["time_usec", "lat", "lon", "alt", "joint_force", "strength", "gap", "heading", "partner", "state", "role", "magnets_engaged", "retries_left", "landed_state", "armed"]
+    fieldtypes = ["uint64_t", "int32_t", "int32_t", "int32_t", "float", "float", "float", "uint8_t", "uint8_t", "uint8_t", "uint8_t", "uint8_t", "uint16_t", "uint8_t", "uint8_t"]
     fielddisplays_by_name: Dict[str, str] = {}
-    fieldenums_by_name: Dict[str, str] = {"state": "SS_DOCK_STATE", "role": "SS_DOCK_ROLE"}
-    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "joint_force": "N", "strength": "N", "gap": "m"}
-    native_format = bytearray(b"<QfffBBBBB")
-    orders = [0, 1, 2, 3, 4, 5, 6, 7, 8]
-    lengths = [1, 1, 1, 1, 1, 1, 1, 1, 1]
-    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 0]
-    crc_extra = 62
-    unpacker = struct.Struct("<QfffBBBBB")
+    fieldenums_by_name: Dict[str, str] = {"state": "SS_DOCK_STATE", "role": "SS_DOCK_ROLE", "landed_state": "MAV_LANDED_STATE"}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "lat": "degE7", "lon": "degE7", "alt": "mm", "joint_force": "N", "strength": "N", "gap": "m", "heading": "cdeg"}
+    native_format = bytearray(b"<QiiifffHBBBBBBB")
+    orders = [0, 1, 2, 3, 4, 5, 6, 8, 9, 10, 11, 12, 7, 13, 14]
+    lengths = [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
+    crc_extra = 214
+    unpacker = struct.Struct("<QiiifffHBBBBBBB")
     instance_field = None
     instance_offset = -1
 
-    def __init__(self, time_usec: int, joint_force: float, strength: float, gap: float, partner: int, state: int, role: int, magnets_engaged: int, retries_left: int):
+    def __init__(self, time_usec: int, lat: int, lon: int, alt: int, joint_force: float, strength: float, gap: float, partner: int, state: int, role: int, magnets_engaged: int, retries_left: int, heading: int, landed_state: int, armed: int):
         MAVLink_message.__init__(self, MAVLink_ss_dock_status_message.id, MAVLink_ss_dock_status_message.msgname)
         self._fieldnames = MAVLink_ss_dock_status_message.fieldnames
         self._instance_field = MAVLink_ss_dock_status_message.instance_field
         self._instance_offset = MAVLink_ss_dock_status_message.instance_offset
         self.time_usec = time_usec
+        self.lat = lat
+        self.lon = lon
+        self.alt = alt
         self.joint_force = joint_force
         self.strength = strength
         self.gap = gap
@@ -6882,9 +6887,12 @@ class MAVLink_ss_dock_status_message(MAVLink_message):
         self.role = role
         self.magnets_engaged = magnets_engaged
         self.retries_left = retries_left
+        self.heading = heading
+        self.landed_state = landed_state
+        self.armed = armed
 
     def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
-        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.joint_force, self.strength, self.gap, self.partner, self.state, self.role, self.magnets_engaged, self.retries_left), force_mavlink1=force_mavlink1)
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.lat, self.lon, self.alt, self.joint_force, self.strength, self.gap, self.heading, self.partner, self.state, self.role, self.magnets_engaged, self.retries_left, self.landed_state, self.armed), force_mavlink1=force_mavlink1)
 
 
 # Define name on the class for backwards compatibility (it is now msgname).
@@ -17772,12 +17780,17 @@ class MAVLink(object):
         """
         self.send(self.ss_link_stats_encode(time_usec, node, peer, sent, delivered, lost, queued, queue_dropped, tx_rate, rx_rate), force_mavlink1=force_mavlink1)
 
-    def ss_dock_status_encode(self, time_usec: int, joint_force: float, strength: float, gap: float, partner: int, state: int, role: int, magnets_engaged: int, retries_left: int) -> MAVLink_ss_dock_status_message:
+    def ss_dock_status_encode(self, time_usec: int, lat: int, lon: int, alt: int, joint_force: float, strength: float, gap: float, partner: int, state: int, role: int, magnets_engaged: int, retries_left: int, heading: int, landed_state: int, armed: int) -> MAVLink_ss_dock_status_message:
         """
-        A Cobot's docking state, streamed to ground control and to its docking
-        partner.
+        A Cobot's docking state and where it is, broadcast over the radio once
+        a second (ground control and every Cobot in range hear it: a
+        dock command checks its partner against it) and sent to its
+        docking partner at 10 Hz while they dock.
 
         time_usec                 : Simulation time of the Cobot. [us] (type:uint64_t)
+        lat                       : Latitude of the Cobot's estimate. [degE7] (type:int32_t)
+        lon                       : Longitude of the Cobot's estimate. [degE7] (type:int32_t)
+        alt                       : Altitude (MSL) of the Cobot's estimate. [mm] (type:int32_t)
         joint_force               : Normal load on the dock now, positive pulling the faces apart (NaN when not latched). [N] (type:float)
         strength                  : Normal pull the engaged magnets hold. [N] (type:float)
         gap                       : Gap to the partner's docking face (NaN when no face is within the magnets' reach). [m] (type:float)
@@ -17786,16 +17799,24 @@ class MAVLink(object):
         role                      : Part in the dock. (type:uint8_t, values:SS_DOCK_ROLE)
         magnets_engaged           : Magnets holding the dock (unpowered and seated). (type:uint8_t)
         retries_left              : Attempts left after a failed contact, latch or lift test. (type:uint8_t)
+        heading                   : Heading of the Cobot's body x axis (its shell's axis), 0..35999. [cdeg] (type:uint16_t)
+        landed_state              : Landed state. (type:uint8_t, values:MAV_LANDED_STATE)
+        armed                     : 1 when armed. (type:uint8_t)
 
         """
-        return MAVLink_ss_dock_status_message(time_usec, joint_force, strength, gap, partner, state, role, magnets_engaged, retries_left)
+        return MAVLink_ss_dock_status_message(time_usec, lat, lon, alt, joint_force, strength, gap, partner, state, role, magnets_engaged, retries_left, heading, landed_state, armed)
 
-    def ss_dock_status_send(self, time_usec: int, joint_force: float, strength: float, gap: float, partner: int, state: int, role: int, magnets_engaged: int, retries_left: int, force_mavlink1: bool = False) -> None:
+    def ss_dock_status_send(self, time_usec: int, lat: int, lon: int, alt: int, joint_force: float, strength: float, gap: float, partner: int, state: int, role: int, magnets_engaged: int, retries_left: int, heading: int, landed_state: int, armed: int, force_mavlink1: bool = False) -> None:
         """
-        A Cobot's docking state, streamed to ground control and to its docking
-        partner.
+        A Cobot's docking state and where it is, broadcast over the radio once
+        a second (ground control and every Cobot in range hear it: a
+        dock command checks its partner against it) and sent to its
+        docking partner at 10 Hz while they dock.
 
         time_usec                 : Simulation time of the Cobot. [us] (type:uint64_t)
+        lat                       : Latitude of the Cobot's estimate. [degE7] (type:int32_t)
+        lon                       : Longitude of the Cobot's estimate. [degE7] (type:int32_t)
+        alt                       : Altitude (MSL) of the Cobot's estimate. [mm] (type:int32_t)
         joint_force               : Normal load on the dock now, positive pulling the faces apart (NaN when not latched). [N] (type:float)
         strength                  : Normal pull the engaged magnets hold. [N] (type:float)
         gap                       : Gap to the partner's docking face (NaN when no face is within the magnets' reach). [m] (type:float)
@@ -17804,9 +17825,12 @@ class MAVLink(object):
         role                      : Part in the dock. (type:uint8_t, values:SS_DOCK_ROLE)
         magnets_engaged           : Magnets holding the dock (unpowered and seated). (type:uint8_t)
         retries_left              : Attempts left after a failed contact, latch or lift test. (type:uint8_t)
+        heading                   : Heading of the Cobot's body x axis (its shell's axis), 0..35999. [cdeg] (type:uint16_t)
+        landed_state              : Landed state. (type:uint8_t, values:MAV_LANDED_STATE)
+        armed                     : 1 when armed. (type:uint8_t)
 
         """
-        self.send(self.ss_dock_status_encode(time_usec, joint_force, strength, gap, partner, state, role, magnets_engaged, retries_left), force_mavlink1=force_mavlink1)
+        self.send(self.ss_dock_status_encode(time_usec, lat, lon, alt, joint_force, strength, gap, partner, state, role, magnets_engaged, retries_left, heading, landed_state, armed), force_mavlink1=force_mavlink1)
 
     def ss_dock_sense_encode(self, time_usec: int, gap: float, lateral: float, angle: float, joint_force: float, partner: int, contact: int, latched: int) -> MAVLink_ss_dock_sense_message:
         """

@@ -136,8 +136,11 @@
       <field type="float" name="rx_rate" units="bytes/s">Bytes per second received (simulation time).</field>
     </message>
     <message id="53004" name="SS_DOCK_STATUS">
-      <description>A Cobot's docking state, streamed to ground control and to its docking partner.</description>
+      <description>A Cobot's docking state and where it is, broadcast over the radio once a second (ground control and every Cobot in range hear it: a dock command checks its partner against it) and sent to its docking partner at 10 Hz while they dock.</description>
       <field type="uint64_t" name="time_usec" units="us">Simulation time of the Cobot.</field>
+      <field type="int32_t" name="lat" units="degE7">Latitude of the Cobot's estimate.</field>
+      <field type="int32_t" name="lon" units="degE7">Longitude of the Cobot's estimate.</field>
+      <field type="int32_t" name="alt" units="mm">Altitude (MSL) of the Cobot's estimate.</field>
       <field type="float" name="joint_force" units="N">Normal load on the dock now, positive pulling the faces apart (NaN when not latched).</field>
       <field type="float" name="strength" units="N">Normal pull the engaged magnets hold.</field>
       <field type="float" name="gap" units="m">Gap to the partner's docking face (NaN when no face is within the magnets' reach).</field>
@@ -146,6 +149,9 @@
       <field type="uint8_t" name="role" enum="SS_DOCK_ROLE">Part in the dock.</field>
       <field type="uint8_t" name="magnets_engaged">Magnets holding the dock (unpowered and seated).</field>
       <field type="uint8_t" name="retries_left">Attempts left after a failed contact, latch or lift test.</field>
+      <field type="uint16_t" name="heading" units="cdeg">Heading of the Cobot's body x axis (its shell's axis), 0..35999.</field>
+      <field type="uint8_t" name="landed_state" enum="MAV_LANDED_STATE">Landed state.</field>
+      <field type="uint8_t" name="armed">1 when armed.</field>
     </message>
     <message id="53005" name="SS_DOCK_SENSE">
       <description>HIL: the docking face's sensors, in a step's datagram from the simulator (as HIL_SENSOR): contact switches in the funnels, the magnets' Hall sensors and the dock's load cell.</description>
