@@ -5,7 +5,9 @@ pybullet, the propagation table), a Cobot host stepping N Cobots (HIL decode, fl
 its after-step work (radio, telemetry, logs), and the homebase's radio node on the same air: what
 `launch` runs, without Zenoh between the pieces. It shows where a step's CPU goes and what the
 process model adds on top (compare with `bench/lockstep_rtf.py`). `--profile` prints the top of
-a cProfile of the run. This is a benchmark, not a test: it prints numbers and asserts nothing.
+a cProfile of the run; `--docked-pairs N` lays Cobots 1-2, 3-4... docked (the cost of a docked
+pair is a run with them against one without). Run it as `python -m bench.swarm_step` from the
+checkout to measure: run as a script it imports the installed tree. This is a benchmark, not a test: it prints numbers and asserts nothing.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from sim_bridge.vehicle import SimVehicle
 
 
 class InProcessSwarm:
-    def __init__(self, cobots: int):
+    def __init__(self, cobots: int, docked_pairs: int = 0):
         p = self.p = ParamStore(SIM_PARAMS)
         self.dt_usec = int(round(1e6 / p["SIM_RATE"]))
         self.dt = self.dt_usec * 1e-6
@@ -50,6 +52,13 @@ class InProcessSwarm:
         antenna = (0.0, 0.0, scene.terrain.height_at(0.0, 0.0) + p["SIM_RADIO_HB_H"])
         self.radio = RadioLinks(self.world, RadioModel(p), scene.cave, antenna, af.size[2] / 2)
         self.docking = scene.docking
+        for k in range(1, docked_pairs + 1):  # Cobot 2k lies on Cobot 2k-1, turned over: the warm-up latches them
+            base, top = self.vehicles[2 * k - 1], self.vehicles[2 * k]
+            east, north, _ = base.state[0]
+            half = af.size[2] / 2
+            ground = scene.terrain.height_at(east, north)
+            self.world.place(base.body, (east, north, ground + half + 0.001), (0.0, 1.0, 0.0, 0.0))
+            self.world.place(top.body, (east, north, ground + 3 * half + 0.002), (1.0, 0.0, 0.0, 0.0))
         self.links_period_usec = int(round(p["SIM_RADIO_PERIOD"] * 1e6))
         self.codec = Codec(250, 0)
         self.host = CobotHost(list(self.vehicles))
@@ -102,8 +111,12 @@ def main() -> int:
     parser.add_argument("--warmup", type=float, default=5.0, help="simulated seconds before measuring")
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds measured")
     parser.add_argument("--profile", action="store_true", help="print the top of a cProfile of the measured run")
+    parser.add_argument("--docked-pairs", type=int, default=0, metavar="N",
+                        help="Cobots 1-2, 3-4 ... 2N-1-2N lie docked (the cost of a docked pair: against a run without)")
     args = parser.parse_args()
-    swarm = InProcessSwarm(args.cobots)
+    if not 0 <= 2 * args.docked_pairs <= args.cobots:
+        parser.error(f"--docked-pairs {args.docked_pairs} needs {2 * args.docked_pairs} of the {args.cobots} Cobots")
+    swarm = InProcessSwarm(args.cobots, args.docked_pairs)
     while swarm.time_usec < args.warmup * 1e6:
         swarm.step()
     swarm.cpu = dict.fromkeys(swarm.cpu, 0.0)
@@ -119,7 +132,9 @@ def main() -> int:
         profiler.disable()
     wall = time.monotonic() - wall
     cobot_steps = steps * args.cobots
-    print(f"{args.cobots} Cobots, {args.seconds:.0f} simulated s: {args.seconds / wall:.2f} x real time in one process")
+    docked = sum(1 for joint in swarm.docking.joints.values())
+    print(f"{args.cobots} Cobots ({docked} docked pairs), {args.seconds:.0f} simulated s: "
+          f"{args.seconds / wall:.2f} x real time in one process")
     for part, seconds in swarm.cpu.items():
         print(f"  {part:<16} {seconds / cobot_steps * 1e6:7.1f} us per Cobot-step")
     print(f"  {'total':<16} {sum(swarm.cpu.values()) / cobot_steps * 1e6:7.1f} us per Cobot-step")

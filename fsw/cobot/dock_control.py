@@ -49,7 +49,7 @@ ALIGN_YAW = math.radians(5.0)
 AT_POINT_M = 0.3
 SEPARATED_FOR_S = 1.0
 VERIFY_LIFTED_M = 0.1  # this far above where it was at the latch, the pair has been lifted
-HOLDING = frozenset({S.LATCH, S.VERIFY, S.DOCKED})  # the states that keep a latched dock; any other releases it
+IN_CONTACT = frozenset({S.LATCH, S.VERIFY})
 PRESS_M = 0.05  # the descent aims this far past the contact
 DIALECT_STATE: dict[DockState, int] = {
     S.IDLE: mav.SS_DOCK_STATE_IDLE, S.APPROACH: mav.SS_DOCK_STATE_APPROACH, S.ALIGN: mav.SS_DOCK_STATE_ALIGN,
@@ -117,6 +117,7 @@ class DockControl(Module):
         self._carrot: tuple[float, float, float] | None = None  # the moving setpoint of the approach
         self._dt = 0.02
         self._was_docked = False
+        self._leftover = False  # a dock a failed attempt left latched: released before anything moves
         self._retreat: PositionSetpoint | None = None  # the active, after an attempt ended: back up above the partner
         self._state_seen = S.IDLE
         # set by the endpoint: send a command to another Cobot; give ground control the final answer
@@ -242,6 +243,8 @@ class DockControl(Module):
     def _entered(self, new: DockState, now: int) -> None:
         old, self._state_seen = self._state_seen, new
         self._since = None
+        if old in IN_CONTACT and new not in IN_CONTACT and new is not S.DOCKED:
+            self._leftover = True  # retried or gave up in contact
         state = self.bus.vehicle_state.latest
         if new is S.DOCKED:
             self.statustext(6, f"Docked with {self.machine.partner}")
@@ -327,7 +330,7 @@ class DockControl(Module):
         if st in (S.APPROACH, S.ALIGN, S.DESCEND, S.LATCH) and self.bus.vehicle_status.latest.nav_state is not NavState.AUTO_LOITER:
             m.abort("mode changed", now)
             return
-        if sense is not None and sense.latched > 0 and st not in HOLDING:
+        if self._leftover:
             return  # a dock left from a failed attempt: hold still while the magnets release it
         if st in (S.APPROACH, S.ALIGN, S.DESCEND, S.LATCH) and p is not None:
             xy, face_z, yaw = self._partner_face(p, state)
@@ -440,7 +443,9 @@ class DockControl(Module):
     def _publish(self, sense: DockSense | None) -> None:
         m, bus = self.machine, self.bus
         st = m.state
-        powered = st in (S.RELEASE, S.SEPARATE) or (sense is not None and sense.latched > 0 and st not in HOLDING)
+        if self._leftover and (sense is None or sense.latched == 0):
+            self._leftover = False
+        powered = st in (S.RELEASE, S.SEPARATE) or self._leftover
         if powered is not bus.magnets_powered.latest:
             bus.magnets_powered.publish(powered)
         turtle = self._turtle_out if st in (S.TURN_OVER, S.RIGHT) else None

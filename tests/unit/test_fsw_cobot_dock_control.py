@@ -143,3 +143,19 @@ def test_a_repeated_dock_command_is_answered_the_same(loop):
     assert loop.run(5, until=lambda: state(loop, 2) is DockState.APPROACH)
     assert loop.command(2, DOCK, 1, 0)[0].result == RESULT_ACCEPTED
     assert loop.command(2, DOCK, 3, 0)[0].result == RESULT_TEMPORARILY_REJECTED
+
+
+def test_a_dock_that_was_latched_before_the_flight_software_started_is_kept():
+    """A restarted Cobot finds its dock latched: permanent magnets hold without power, and only
+    a dock its own failed attempt left is released."""
+    pair = PairLoop()
+    try:
+        base, top = pair.cobots[1].vehicle, pair.cobots[2].vehicle
+        east, north, _ = base.state[0]
+        pair.world.place(base.body, (east, north, 0.101), (0.0, 1.0, 0.0, 0.0))
+        pair.world.place(top.body, (east, north, 0.302), (1.0, 0.0, 0.0, 0.0))
+        pair.run(3.0)
+        assert pair.docking.joints and not pair.cobots[2].fsw.magnets_powered()
+        assert state(pair, 1) is DockState.IDLE and state(pair, 2) is DockState.IDLE
+    finally:
+        pair.close()
