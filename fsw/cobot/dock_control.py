@@ -133,7 +133,7 @@ class DockControl(Module):
         if not is_cobot(pid) or pid == self.sysid:
             return Answer(RESULT_DENIED, f"Dock denied: no Cobot {pid} to dock with")
         if round(role) == 1:
-            return self._be_base(pid, source, now)
+            return self._be_base(pid, now)
         if m.state is not S.IDLE:
             if m.partner == pid and m.role is DockRole.ACTIVE:
                 return Answer(RESULT_ACCEPTED)  # a repeated command
@@ -150,7 +150,7 @@ class DockControl(Module):
         self.request = Request(mav.MAV_CMD_SS_DOCK, 1.0, now, now, requester)
         return Answer(RESULT_IN_PROGRESS)
 
-    def _be_base(self, pid: int, source: int, now: int) -> Answer:
+    def _be_base(self, pid: int, now: int) -> Answer:
         m = self.machine
         if m.state is not S.IDLE:
             if m.partner == pid and m.role is DockRole.BASE:
@@ -343,7 +343,8 @@ class DockControl(Module):
                 self._go(xy, above, yaw)
                 still = math.hypot(state.vel[0], state.vel[1]) < ALIGN_SPEED and abs(state.vel[2]) < ALIGN_SPEED
                 aligned = (math.dist(state.pos[:2], xy) < ALIGN_XY_M and abs(_angle(state.yaw - yaw)) < ALIGN_YAW
-                           and abs(state.pos[2] - above) < AT_POINT_M and still and p.state is S.WAIT_PARTNER)
+                           and abs(state.pos[2] - above) < AT_POINT_M and still and p.state is S.WAIT_PARTNER
+                           and p.landed)
                 if self._held(aligned, now, ALIGNED_FOR_S):
                     m.handle(E.ALIGNED, now)
             elif st is S.DESCEND:
