@@ -91,8 +91,7 @@ def facing(a: Face, b: Face) -> bool:
 
 @dataclass
 class Joint:
-    parent: int  # system ids
-    child: int
+    """A latched dock between the pair (a, b) that keys it: a is the joint's parent."""
     constraint: int
     body_a: int
     body_b: int
@@ -103,7 +102,7 @@ class Joint:
 
 class Docking:
     def __init__(self, world: World, spec: PemSpec, half_height: float, dt: float,
-                 c_rr_at: Callable[[Vec], float] = lambda position: 0.0, radius: float = 0.2):
+                 c_rr_at: Callable[[Vec], float], radius: float):
         """`c_rr_at`: the ground's rolling resistance coefficient at a position; a docked pair is a
         cylinder of `radius` that rolls, and gets it (updated as it crosses onto another patch)."""
         self.world = world
@@ -112,6 +111,8 @@ class Docking:
         self.half_height = half_height
         self.c_rr_at = c_rr_at
         self.radius = radius
+        self._holding = Dock(spec, [False] * PEM_COUNT)  # every pair of PEMs unpowered
+        self._released = Dock(spec, [True] * PEM_COUNT)
         self.candidates: list[tuple[int, int]] = []
         self.joints: dict[tuple[int, int], Joint] = {}
         self.unarmed: set[tuple[int, int]] = set()  # pairs that must part before they latch again
@@ -124,8 +125,10 @@ class Docking:
         vehicle's `dock` to what its face's sensors read (None when no face is in reach)."""
         if self._steps % CANDIDATE_EVERY == 0:
             self.candidates = _near_pairs({k: v.state[0] for k, v in vehicles.items()}, CANDIDATE_M)
-            for joint in self.joints.values():  # the ground under a rolling pair
-                self._roll(vehicles, joint)
+            for (a, _), joint in self.joints.items():  # the ground under a rolling pair
+                parent = vehicles.get(a)
+                if parent is not None:
+                    self._roll_bodies(joint, parent.state[0])
         self._steps += 1
         self.sense = {}
         faces: dict[int, Face] = {}
@@ -150,7 +153,7 @@ class Docking:
         body_a, body_b, va_vel, vb_vel = va.body, vb.body, va.state[2], vb.state[2]
         g = geometry(fa, fb)
         holding = not (fa.powered or fb.powered)  # a powered PEM cancels its pair's flux
-        dock = Dock(self.spec, [not holding] * PEM_COUNT)
+        dock = self._holding if holding else self._released
         joint = self.joints.get(pair)
         if joint is not None:
             load = self.world.joint_load(joint.constraint)
@@ -182,7 +185,7 @@ class Docking:
             self.world.apply(body_b, fb.centre, (f[0], f[1], f[2]), (0.0, 0.0, 0.0))
             self.world.apply(body_a, fa.centre, (-f[0], -f[1], -f[2]), (0.0, 0.0, 0.0))
         if holding and pair not in self.unarmed and seated(g.lateral, g.angle, g.gap, self.spec):
-            self.joints[pair] = Joint(a, b, self.world.fix(body_a, body_b), body_a, body_b)
+            self.joints[pair] = Joint(self.world.fix(body_a, body_b), body_a, body_b)
             self._roll_bodies(self.joints[pair], fa.centre)
             self._record(a, b, g, 0.0, dock.engaged)
         else:
@@ -213,11 +216,6 @@ class Docking:
             self.world.unfix(joint.constraint)
             for body in (joint.body_a, joint.body_b):
                 self.world.set_rolling_resistance(body, 0.0, self.radius)
-
-    def _roll(self, vehicles: Mapping[int, Docker], joint: Joint) -> None:
-        va = vehicles.get(joint.parent)
-        if va is not None:
-            self._roll_bodies(joint, va.state[0])
 
     def _roll_bodies(self, joint: Joint, position: Vec) -> None:
         c_rr = self.c_rr_at(position)

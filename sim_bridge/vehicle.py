@@ -21,7 +21,7 @@ from fsw.core.rotation import (
 from hil.contract import PEM_CHANNEL, BatteryReading, DockSense, SensorStep, TruthState
 from sim_bridge.airframe import Airframe, avionics_power
 from sim_bridge.battery import Battery
-from sim_bridge.pem import PEM_COUNT, PemSpec
+from sim_bridge.pem import PEM_COUNT, Dock, PemSpec
 from sim_bridge.sensors import SensorSuite
 from sim_bridge.world import World
 
@@ -46,7 +46,7 @@ class SimVehicle:
         self.controls = [0.0] * MOTORS
         self.armed = False
         self.pem_powered = False  # the docking magnets: powered releases them
-        self.pem_w = PEM_COUNT * PemSpec().powered_w
+        self.pem_w = Dock(PemSpec(), [True] * PEM_COUNT).power_w()  # what its magnets draw powered
         self.reverse = params["SIM_PROP_REV"]
         self.dock: DockSense | None = None  # what the docking face reads, set by the docking model each step
         self.rotor_power = 0.0

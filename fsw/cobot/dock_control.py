@@ -110,7 +110,7 @@ class DockControl(Module):
         self.request: Request | None = None
         self.turtle: Turtle | None = None
         self._since: int | None = None  # when the condition the current state waits for began holding
-        self._rest_alt = 0.0  # the base: its altitude lying face up; the active: at the latch
+        self._rest_alt = 0.0  # its altitude when the lift test began
         self._descent_z = 0.0  # the active: the descending setpoint (down)
         self._lift_z = 0.0  # the active: the lift test's setpoint (down)
         self._turtle_out: list[float] | None = None
@@ -233,7 +233,7 @@ class DockControl(Module):
             elif m.state in (S.RELEASE, S.SEPARATE):
                 self._part(m.state, sense, now)
             elif m.role is DockRole.ACTIVE:
-                self._fly(m.state, state, sense, now, dt)
+                self._fly(m.state, state, sense, now)
             else:
                 self._lie(m.state, state, sense, now)
         if m.state is not self._state_seen:
@@ -272,8 +272,6 @@ class DockControl(Module):
                     return
             hover = self.p["MPC_THR_HOVER"]
             self.turtle = Turtle(ON_ITS_BACK if new is S.TURN_OVER else UPRIGHT, hover, [y for _, y, _ in rotors(self.p)])
-        elif new is S.WAIT_PARTNER and state is not None:
-            self._rest_alt = state.alt
         elif new is S.VERIFY and state is not None:
             self._rest_alt = state.alt
             self._lift_z = state.pos[2] - self.p["SS_DOCK_LIFT_H"]
@@ -312,7 +310,7 @@ class DockControl(Module):
             if now - m.entered_at > PARTNER_TIMEOUT_S * 1e6:
                 m.abort(f"partner {m.partner} silent", now)
             return
-        if p.partner != self.sysid or p.state is S.IDLE and now - m.entered_at > PARTNER_TIMEOUT_S * 1e6:
+        if p.partner != self.sysid or (p.state is S.IDLE and now - m.entered_at > PARTNER_TIMEOUT_S * 1e6):
             m.abort(f"partner {m.partner} gave up", now)
 
     def _held(self, condition: bool, now: int, seconds: float) -> bool:
@@ -325,7 +323,7 @@ class DockControl(Module):
         return now - self._since >= seconds * 1e6
 
     # --- the flying side ---------------------------------------------------------------------------
-    def _fly(self, st: DockState, state: VehicleState, sense: DockSense | None, now: int, dt: float) -> None:
+    def _fly(self, st: DockState, state: VehicleState, sense: DockSense | None, now: int) -> None:
         m, p = self.machine, self.partner
         if st in (S.APPROACH, S.ALIGN, S.DESCEND, S.LATCH) and self.bus.vehicle_status.latest.nav_state is not NavState.AUTO_LOITER:
             m.abort("mode changed", now)
@@ -349,7 +347,7 @@ class DockControl(Module):
                     m.handle(E.ALIGNED, now)
             elif st is S.DESCEND:
                 target = face_z - self.p["SS_DOCK_FACE_H"] + PRESS_M
-                self._descent_z = min(self._descent_z + self.p["SS_DOCK_DESC_V"] * dt, target)
+                self._descent_z = min(self._descent_z + self.p["SS_DOCK_DESC_V"] * self._dt, target)
                 self._go(xy, self._descent_z, yaw, self.p["SS_DOCK_DESC_V"])
                 if sense is not None and sense.contact:
                     m.handle(E.CONTACT, now)

@@ -1,6 +1,6 @@
 """One Cobot's flight software: its modules on one bus, run by one schedule table.
 
-Each HIL step the schedule walks SCHEDULE in order (the order is the data flow) and runs each
+Each HIL step the schedule walks its table in order (the order is the data flow) and runs each
 module on its divider of the 250 Hz HIL rate, or sooner when a topic it follows changed: the
 commander and the flight modes on vehicle_status (a command switched the mode or armed), the
 position control on takeoff_status (spin-up and landing). Modules never call each other's

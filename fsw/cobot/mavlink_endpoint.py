@@ -59,7 +59,7 @@ class MavlinkEndpoint:
         self.missions.on_change(self._mission_changed)
         fsw.modes.load_mission(self.missions.items(MISSION), self.missions.current_seq, True)
         fsw.docking.send_command = self._command_to_cobot
-        fsw.docking.final_answer = self._final_answer
+        fsw.docking.final_answer = self._answer  # the answer to a command acknowledged IN_PROGRESS (the dock)
         self._next_partner_status = 0
         self._inputs: dict[int, Callable[[MAVLinkMessage], None]] = {
             mav.MAVLINK_MSG_ID_COMMAND_LONG: self._command,
@@ -150,10 +150,6 @@ class MavlinkEndpoint:
         if reason:
             ok = result in (RESULT_ACCEPTED, RESULT_IN_PROGRESS)
             self.statustext(mav.MAV_SEVERITY_INFO if ok else mav.MAV_SEVERITY_CRITICAL, reason)
-
-    def _final_answer(self, to: tuple[int, int], command: int, result: int, reason: str) -> None:
-        """The answer to a long-running command acknowledged IN_PROGRESS (the dock)."""
-        self._answer(to, command, result, reason)
 
     def _command_to_cobot(self, target: int, command: int, p1: float, p2: float) -> None:
         self._send_to(target, self.codec.encode(self.codec.mav.command_long_encode(

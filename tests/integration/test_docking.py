@@ -49,5 +49,4 @@ def test_cobot_2_docks_on_cobot_1_then_both_undock_and_fly_away(swarm, gcs):
     level = base.wait("ATTITUDE", 60, lambda m: m.get_srcSystem() == 1 and abs(m.roll) < math.radians(12))
     assert abs(level.pitch) < math.radians(12)  # back on its rotors
     base.take_off()  # and both fly again
-    up = flier.wait("GLOBAL_POSITION_INT", 60, lambda m: m.get_srcSystem() == 2 and m.relative_alt > 1000)
-    assert up.relative_alt > 1000
+    flier.wait("GLOBAL_POSITION_INT", 60, lambda m: m.get_srcSystem() == 2 and m.relative_alt > 1000)
