@@ -42,6 +42,7 @@ bench: native
 	$(PY) -m bench.swarm_step
 	$(PY) -m bench.radio_links
 	$(PY) -m bench.radio_mesh
+	$(PY) -m bench.energy_closed_loop
 
 # Regenerate the committed MAVLink dialect module from its XML (tests check they agree).
 dialect: $(STAMP)

@@ -61,6 +61,9 @@ MODULES = [
     "fsw/cobot/docking.py",
     "fsw/cobot/dock_control.py",
     "fsw/cobot/control/turtle.py",
+    "fsw/cobot/control/pair.py",
+    "fsw/cobot/control/roll.py",
+    "fsw/cobot/pair_control.py",
 ]
 PACKAGES = ("fsw", "hil", "sim_bridge")  # where the compiled modules live (no other extensions there)
 GROUP = "fsw.native"  # the shared library of the group: fsw/native__mypyc.*.so

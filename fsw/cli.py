@@ -72,6 +72,14 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--swarm", default=DEFAULT_SWARM, help="swarm name, the Zenoh key prefix ss/<swarm> (default %(default)s)")
     demo.add_argument("--router", default=DEFAULT_ENDPOINT, help="Zenoh endpoint of the swarm's router (default %(default)s)")
     demo.add_argument("--timeout", type=positive_float, default=300.0, help="give up after this many wall seconds (default %(default)g)")
+    energy = sub.add_parser("energy", help="the report's energy-efficiency analysis from the simulator's models: PNGs and a table",
+                            description="Compute the steady-state energy of flying and rolling Cobots from the simulator's own rotor, "
+                                        "drag and battery models (ground/energy.py): optimal speeds, powers and ranges, the rolling "
+                                        "advantage against terrain and against the number of Cobots. Writes PNGs into docs/energy/ "
+                                        "and the table beside the report's numbers into docs/energy.md (relative to the current "
+                                        "folder), or both into --out DIR.")
+    energy.add_argument("--out", metavar="DIR", type=_out_folder, default=None,
+                        help="folder for the PNGs and energy.md (default: docs/energy/ and docs/energy.md)")
     add_fault_parser(sub)
     return parser
 
@@ -85,6 +93,8 @@ def main(argv: list[str] | None = None) -> int:
         return _demo(parser, args)
     if args.command == "fault":
         return run_fault(args)
+    if args.command == "energy":
+        return _energy(args)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s launcher %(levelname)s %(message)s")
     if args.command == "launch":
         from fsw.launcher import Launcher, default_run_dir
@@ -131,6 +141,28 @@ def _demo(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 
     keys = keys_from(parser, args)
     return run(args, Path(args.run_dir) if args.run_dir else default_run_dir(keys.swarm))
+
+
+def _out_folder(text: str) -> Path:
+    """An argparse type: a folder to write into, made if missing; not an existing file."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: exists and is not a folder")
+    return path
+
+
+def _energy(args: argparse.Namespace) -> int:
+    """`shapeshifter energy`: numpy, scipy and matplotlib are imported only when it runs."""
+    from ground.energy_report import run
+
+    try:
+        files = run(args.out)
+    except OSError as exc:
+        _complain(str(exc))
+        return 1
+    for file in files:
+        print(file)
+    return 0
 
 
 def _plot(args: argparse.Namespace) -> int:

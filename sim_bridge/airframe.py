@@ -82,10 +82,12 @@ class Airframe:
         w = self.motor_speed(1.0, voltage)
         return self.k_t * w * w
 
-    def drag_area(self, sin_alpha: float) -> float:
-        """A = (h |cos a| + 2 l |sin a|) w, a = angle between the velocity and the body's x-y plane."""
+    def drag_area(self, sin_alpha: float, cobots: int = 1) -> float:
+        """A = (h |cos a| + 2 l |sin a|) w, a = angle between the velocity and the body's x-y plane.
+        A docked pair (`cobots` 2) is the report's rolling cylinder: h from a rotor to the one
+        opposite it, the two Cobots' heights."""
         s = min(abs(sin_alpha), 1.0)
-        return (self.drag_h * math.sqrt(1.0 - s * s) + 2 * self.drag_l * s) * self.drag_w
+        return (cobots * self.drag_h * math.sqrt(1.0 - s * s) + 2 * self.drag_l * s) * self.drag_w
 
     def rotor_power(self, thrust: float, axial_inflow: float, edgewise: float) -> float:
         """Electrical power of one rotor, P = f (v_i + v_axial) / (eta_p eta_m eta_c).

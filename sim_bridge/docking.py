@@ -49,6 +49,7 @@ class Docker(Protocol):
     state: tuple[Vec, tuple[float, float, float, float], Vec, Vec]
     pem_powered: bool
     dock: DockSense | None
+    partner: "Docker | None"  # the vehicle it is docked to (the pair's drag is computed on both)
 
 
 @dataclass
@@ -93,8 +94,8 @@ def facing(a: Face, b: Face) -> bool:
 class Joint:
     """A latched dock between the pair (a, b) that keys it: a is the joint's parent."""
     constraint: int
-    body_a: int
-    body_b: int
+    a: Docker
+    b: Docker
     c_rr: float = -1.0  # the rolling resistance its bodies have now (-1: not set yet)
     tension: float = 0.0  # N, the averaged normal load (positive pulling apart)
     shear: float = 0.0  # N, the averaged shear
@@ -185,7 +186,8 @@ class Docking:
             self.world.apply(body_b, fb.centre, (f[0], f[1], f[2]), (0.0, 0.0, 0.0))
             self.world.apply(body_a, fa.centre, (-f[0], -f[1], -f[2]), (0.0, 0.0, 0.0))
         if holding and pair not in self.unarmed and seated(g.lateral, g.angle, g.gap, self.spec):
-            self.joints[pair] = Joint(self.world.fix(body_a, body_b), body_a, body_b)
+            self.joints[pair] = Joint(self.world.fix(body_a, body_b), va, vb)
+            va.partner, vb.partner = vb, va
             self._roll_bodies(self.joints[pair], fa.centre)
             self._record(a, b, g, 0.0, dock.engaged)
         else:
@@ -214,15 +216,16 @@ class Docking:
         joint = self.joints.pop(pair, None)
         if joint is not None:
             self.world.unfix(joint.constraint)
-            for body in (joint.body_a, joint.body_b):
-                self.world.set_rolling_resistance(body, 0.0, self.radius)
+            joint.a.partner = joint.b.partner = None
+            for v in (joint.a, joint.b):
+                self.world.set_rolling_resistance(v.body, 0.0, self.radius)
 
     def _roll_bodies(self, joint: Joint, position: Vec) -> None:
         c_rr = self.c_rr_at(position)
         if c_rr != joint.c_rr:
             joint.c_rr = c_rr
-            for body in (joint.body_a, joint.body_b):
-                self.world.set_rolling_resistance(body, c_rr, self.radius)
+            for v in (joint.a, joint.b):
+                self.world.set_rolling_resistance(v.body, c_rr, self.radius)
 
 
 def _near_pairs(positions: dict[int, Vec], radius: float) -> list[tuple[int, int]]:

@@ -16,7 +16,7 @@ import math
 from fsw.core.geo import GeoOrigin
 from fsw.core.params import ParamStore
 from fsw.core.rotation import (
-    Vec, enu_flu_to_ned_frd, enu_to_ned, flu_to_frd, norm, q_rotate, q_rotate_inv,
+    Quat, Vec, enu_flu_to_ned_frd, enu_to_ned, flu_to_frd, norm, q_rotate, q_rotate_inv,
 )
 from hil.contract import PEM_CHANNEL, BatteryReading, DockSense, SensorStep, TruthState
 from sim_bridge.airframe import Airframe, avionics_power
@@ -49,6 +49,7 @@ class SimVehicle:
         self.pem_w = Dock(PemSpec(), [True] * PEM_COUNT).power_w()  # what its magnets draw powered
         self.reverse = params["SIM_PROP_REV"]
         self.dock: DockSense | None = None  # what the docking face reads, set by the docking model each step
+        self.partner: SimVehicle | None = None  # docked to, set by the docking model
         self.rotor_power = 0.0
         self._prev_vel: Vec = (0.0, 0.0, 0.0)
         self._next_nav = 0.0
@@ -91,16 +92,33 @@ class SimVehicle:
             ty -= x_frd * f
             tz -= af.spin[i] * af.k_tau * f  # FRD z is down, FLU z is up
             power += af.rotor_power(f, axial, edgewise) if f > 0.0 else af.rotor_power(-f, -axial, edgewise)
-        speed = norm(vel)
-        drag_w: Vec = (0.0, 0.0, 0.0)
-        if speed > 1e-6:
-            k = -0.5 * af.cd * af.rho * af.drag_area(vel_b[2] / speed) * speed
-            drag_w = (k * vel[0], k * vel[1], k * vel[2])
         thrust_w = q_rotate(q_enu_flu, (0.0, 0.0, thrust))
-        force_w = (thrust_w[0] + drag_w[0], thrust_w[1] + drag_w[1], thrust_w[2] + drag_w[2])
-        self.world.apply(self.body, pos, force_w, q_rotate(q_enu_flu, (tx, ty, tz)))
+        torque_w = q_rotate(q_enu_flu, (tx, ty, tz))
+        drag, at = self._drag(pos, q_enu_flu, vel, vel_b)
+        if at is pos:
+            self.world.apply(self.body, pos, (thrust_w[0] + drag[0], thrust_w[1] + drag[1], thrust_w[2] + drag[2]), torque_w)
+        else:
+            self.world.apply(self.body, pos, thrust_w, torque_w)
+            self.world.apply(self.body, at, drag, (0.0, 0.0, 0.0))
         self.rotor_power = power
         self.battery.draw(power + self.avionics_w + (self.pem_w if self.pem_powered else 0.0), dt)
+
+    def _drag(self, pos: Vec, q_enu_flu: Quat, vel: Vec, vel_b: Vec) -> tuple[Vec, Vec]:
+        """The body's drag and where it acts: its centre; docked, half the pair's (the two shells
+        one cylinder) at the pair's centre, the other half on the partner."""
+        af, partner = self.af, self.partner
+        cobots, at = 1, pos
+        if partner is not None:
+            other_pos, other_vel = partner.state[0], partner.state[2]
+            at = ((pos[0] + other_pos[0]) / 2, (pos[1] + other_pos[1]) / 2, (pos[2] + other_pos[2]) / 2)
+            vel = ((vel[0] + other_vel[0]) / 2, (vel[1] + other_vel[1]) / 2, (vel[2] + other_vel[2]) / 2)
+            vel_b = q_rotate_inv(q_enu_flu, vel)
+            cobots = 2
+        speed = norm(vel)
+        if speed <= 1e-6:
+            return (0.0, 0.0, 0.0), at
+        k = -0.5 * af.cd * af.rho * af.drag_area(vel_b[2] / speed, cobots) * speed / cobots
+        return (k * vel[0], k * vel[1], k * vel[2]), at
 
     def refresh(self) -> None:
         """Read the body's state without sensing (a vehicle whose flight software is gone)."""

@@ -104,7 +104,7 @@ class World:
         return body
 
     def add_shell(self, mass: float, length: float, width: float, height: float, position: Vec, friction: float,
-                  segments: int = 12) -> int:
+                  segments: int = 128) -> int:
         """A Cobot's hemicylindrical shell: the axis along body x, the flat docking face at the
         bottom (z = -height / 2), the dome over it; the inertia of the box it fills (the mass is
         the frame, motors and battery inside it, not the shell)."""

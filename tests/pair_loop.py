@@ -1,16 +1,21 @@
-"""Two Cobots' flight software flying two simulated Cobots in one process, for docking tests.
+"""Two Cobots' flight software flying two simulated Cobots in one process, for pair tests.
 
 The same scene, SimVehicle, docking model and FlightSoftware the swarm runs, each Cobot with its
 MAVLink endpoint; what one Cobot sends another (its partner's requests, answers and status)
 is handed to the other's endpoint, and what they send the ground is kept for the test to read.
-No radio, no processes: the protocol between the two is the swarm's, the link is perfect.
+No radio, no processes: the protocol between the two is the swarm's, the link perfect or losing
+a declared fraction of the frames.
 """
 
 from __future__ import annotations
 
+import random
+
 from fsw.core.geo import SOTRA_PATERA
 from fsw.core.mavlink import Codec, DatagramParser
+from fsw.core.fsm import StateMachine
 from fsw.core.params import ParamStore
+from fsw.cobot.docking import ACTIVE_TABLE, BASE_TABLE, DockRole, DockState
 from fsw.cobot.flight import FlightSoftware
 from fsw.cobot.mavlink_endpoint import MavlinkEndpoint
 from fsw.cobot.params import ALL as FSW_PARAMS
@@ -53,8 +58,12 @@ class Cobot:
 
 
 class PairLoop(Stepping):
-    def __init__(self, fsw_overrides: dict | None = None):
+    def __init__(self, fsw_overrides: dict | None = None, link_loss: float = 0.0, seed: int = 1,
+                 sim_overrides: dict | None = None):
+        """`link_loss`: the fraction of the frames between the two Cobots lost (seeded)."""
         self.sim_params = ParamStore(SIM_PARAMS)
+        for name, value in (sim_overrides or {}).items():
+            self.sim_params.set(name, value)
         self.fsw_overrides = fsw_overrides or {}
         p = self.sim_params
         self.dt_usec = int(1e6 / p["SIM_RATE"])
@@ -66,8 +75,14 @@ class PairLoop(Stepping):
         self.ground_parser = DatagramParser()
         self.time_usec = 0
         self._mail: list[tuple[int, bytes]] = []
+        self.link_loss = link_loss
+        self.lost = 0
+        self._rng = random.Random(seed)
 
     def deliver(self, dst: int, frame: bytes) -> None:
+        if self.link_loss and self._rng.random() < self.link_loss:
+            self.lost += 1
+            return
         self._mail.append((dst, frame))  # handed over after the step, as a radio would
 
     def step(self) -> None:
@@ -105,3 +120,22 @@ class PairLoop(Stepping):
 
     def close(self) -> None:
         self.world.close()
+
+
+def lay_docked(pair: PairLoop, settle_s: float = 3.0) -> None:
+    """Cobot 2 docked on Cobot 1 as if the manoeuvre had been flown: the bodies laid face to face
+    before the flight softwares start (their estimators initialise on the pose, as the base's
+    follows its turning over in flight), the simulator latches them, and both docking machines
+    are put in DOCKED, 2 the top, 1 the base."""
+    assert pair.time_usec == 0, "lay the pair before the first step"
+    base, top = pair.cobots[1].vehicle, pair.cobots[2].vehicle
+    east, north, _ = base.state[0]
+    pair.world.place(base.body, (east, north, 0.101), (0.0, 1.0, 0.0, 0.0))
+    pair.world.place(top.body, (east, north, 0.302), (1.0, 0.0, 0.0, 0.0))
+    pair.run(settle_s)
+    assert pair.docking.joints, "the laid pair did not latch"
+    for sysid, partner, role in ((1, 2, DockRole.BASE), (2, 1, DockRole.ACTIVE)):
+        machine = pair.cobots[sysid].fsw.docking.machine
+        machine.role, machine.partner = role, partner
+        machine.machine = StateMachine("docking", ACTIVE_TABLE if role is DockRole.ACTIVE else BASE_TABLE, DockState.DOCKED)
+    pair.run(0.1)

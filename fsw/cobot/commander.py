@@ -51,10 +51,11 @@ ARMING_TABLE: dict[tuple[ArmingState, ArmingEvent], ArmingState] = {
 # What a navigation state needs (PX4 mode_requirements): "rates" a working gyro, "attitude" an
 # attitude estimate, "altitude" a height estimate, "position" a valid local position, "home" a
 # home position, "manual" a fresh manual-control (RC or MANUAL_CONTROL) stream, "offboard" a
-# fresh offboard setpoint stream, "mission" a valid mission.
+# fresh offboard setpoint stream, "mission" a valid mission; the dialect's: "docked_top" docked as
+# a pair's top Cobot, "docked_base" as its base, "level" not a docked pair lying on its side.
 MODE_REQUIREMENTS: dict[NavState, tuple[str, ...]] = {
     NavState.AUTO_LOITER: ("attitude", "altitude", "position"),
-    NavState.AUTO_TAKEOFF: ("attitude", "altitude", "position", "home"),
+    NavState.AUTO_TAKEOFF: ("attitude", "altitude", "position", "home", "level"),
     NavState.AUTO_LAND: ("attitude", "altitude", "position"),
     NavState.DESCEND: ("attitude",),
     NavState.AUTO_RTL: ("attitude", "altitude", "position", "home"),
@@ -65,6 +66,8 @@ MODE_REQUIREMENTS: dict[NavState, tuple[str, ...]] = {
     NavState.STABILIZED: ("attitude", "manual"),
     NavState.ACRO: ("rates", "manual"),
     NavState.OFFBOARD: ("attitude", "altitude", "position", "offboard"),
+    NavState.ROLL: ("attitude", "docked_top"),
+    NavState.PAIR_FOLLOW: ("attitude", "docked_base"),
 }
 
 # The modes a user (MAVLink DO_SET_MODE, NAV_* commands, RC) may select. AUTO_READY is never
@@ -72,7 +75,7 @@ MODE_REQUIREMENTS: dict[NavState, tuple[str, ...]] = {
 USER_MODES = frozenset({
     NavState.MANUAL, NavState.ALTCTL, NavState.POSCTL, NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER,
     NavState.AUTO_MISSION, NavState.AUTO_RTL, NavState.AUTO_LAND, NavState.ACRO, NavState.OFFBOARD,
-    NavState.STABILIZED,
+    NavState.STABILIZED, NavState.ROLL,
 })
 
 # The mode transitions a user request may make, one row per current mode. PX4 puts no pairwise
@@ -93,11 +96,16 @@ MODE_TRANSITIONS: dict[NavState, frozenset[NavState]] = {
     NavState.ACRO: USER_MODES,
     NavState.OFFBOARD: USER_MODES,
     NavState.STABILIZED: USER_MODES,
+    NavState.ROLL: USER_MODES,
+    NavState.PAIR_FOLLOW: USER_MODES,
 }
 
 # Modes that may be active at the moment of arming (PX4 mode_req_prevent_arming: LAND, RTL,
-# DESCEND).
-ARMABLE_MODES = USER_MODES - {NavState.AUTO_LAND, NavState.AUTO_RTL}
+# DESCEND); a docked base arms to follow its top Cobot.
+ARMABLE_MODES = (USER_MODES - {NavState.AUTO_LAND, NavState.AUTO_RTL}) | {NavState.PAIR_FOLLOW}
+# The docked pair's modes: its own control drives the rotors (fsw/cobot/pair_control.py), not the
+# control chain, and being on the ground is no reason to disarm.
+PAIR_MODES = frozenset({NavState.ROLL, NavState.PAIR_FOLLOW})
 
 REQUIREMENT_TEXT = {
     "rates": "no angular rate (gyro) data",
@@ -108,6 +116,9 @@ REQUIREMENT_TEXT = {
     "manual": "no manual control input",
     "offboard": "no offboard setpoint stream",
     "mission": "no valid mission",
+    "docked_top": "not docked as a pair's top Cobot",
+    "docked_base": "not docked as a pair's base",
+    "level": "the docked pair lies on its side (roll it upright first)",
 }
 
 
@@ -122,6 +133,9 @@ class Conditions:
     manual: bool = False
     offboard: bool = False
     mission: bool = False
+    docked_top: bool = False
+    docked_base: bool = False
+    level: bool = True
     imu: bool = False
     nav_fix: bool = False
     landed: bool = True
@@ -307,7 +321,9 @@ class Commander:
             self._disarm(ArmingEvent.DISARM)
             return
         self._fly(decision.nav_state)
-        if self.armed:
+        if self.armed and self.nav_state in PAIR_MODES:  # leaving them starts the auto-disarm clocks afresh
+            self._armed_at, self._landed_since = now, None
+        elif self.armed:
             self._auto_disarm(now)
 
     def _auto_disarm(self, now: int) -> None:

@@ -16,7 +16,7 @@ from fsw.cobot.commander import FORCE_MAGIC, Answer
 from fsw.cobot.flight import FlightSoftware
 from fsw.cobot.mission_protocol import MissionProtocol
 from fsw.cobot.telemetry import Telemetry
-from fsw.cobot.topics import SELECTABLE_MODES, NavState
+from fsw.cobot.topics import SELECTABLE_MODES, SS_MAIN_MODE, NavState
 
 RELATIVE_FRAMES = (mav.MAV_FRAME_GLOBAL_RELATIVE_ALT, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
 
@@ -39,10 +39,11 @@ def command_of(msg) -> Command:
 
 
 def nav_state_of(main_mode: int, sub_mode: int) -> NavState | None:
-    """The navigation state of a PX4 (main, sub) mode pair; AUTO with sub mode 0 is MISSION."""
+    """The navigation state of a PX4 (main, sub) mode pair; AUTO with sub mode 0 is MISSION. PX4
+    ignores the sub mode of a main mode without sub modes; the dialect's main mode has them."""
     if main_mode == 4 and sub_mode == 0:
         sub_mode = 4
-    if main_mode != 4:
+    if main_mode not in (4, SS_MAIN_MODE):
         sub_mode = 0
     return SELECTABLE_MODES.get((main_mode, sub_mode))
 
@@ -134,6 +135,9 @@ class CommandHandler:
         return self._mode(NavState.AUTO_LOITER if round(value) == 0 else NavState.AUTO_MISSION)
 
     def _mission_start(self, c: Command) -> Answer:
+        """PX4 switches to AUTO.MISSION; a docked pair in ROLL rolls the mission instead."""
+        if self.fsw.commander.nav_state is NavState.ROLL:
+            return self.fsw.pair.start_mission()
         first = c.params[0]
         if math.isfinite(first) and first >= 0:
             result = self.mission.set_current(int(first))

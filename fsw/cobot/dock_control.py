@@ -31,7 +31,7 @@ from fsw.core.mavlink import (
 )
 from fsw.core.params import ParamSpec, ParamStore, fparam
 from fsw.core.schedule import Module
-from fsw.cobot.commander import Answer, Commander
+from fsw.cobot.commander import PAIR_MODES, Answer, Commander
 from fsw.cobot.control.allocation import rotors
 from fsw.cobot.control.turtle import ON_ITS_BACK, UPRIGHT, Turtle
 from fsw.cobot.docking import DockEvent, Docking, DockRole, DockState
@@ -176,8 +176,11 @@ class DockControl(Module):
                 return Answer(RESULT_ACCEPTED)
             m.abort(f"partner {m.partner} gave up" if source == m.partner else "undock commanded", now)
             return Answer(RESULT_ACCEPTED)
-        if self.bus.vehicle_status.latest.armed and not self.bus.land_detected.latest:
+        status = self.bus.vehicle_status.latest
+        if status.armed and not self.bus.land_detected.latest:
             return Answer(RESULT_TEMPORARILY_REJECTED, "Undock denied: flying, land first")
+        if status.armed and status.nav_state in PAIR_MODES:
+            return Answer(RESULT_TEMPORARILY_REJECTED, f"Undock denied: in {status.nav_state.name}, disarm first")
         m.undock(now)
         self._tell_partner(mav.MAV_CMD_SS_UNDOCK, source, now)
         return Answer(RESULT_ACCEPTED)

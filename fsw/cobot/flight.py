@@ -29,6 +29,7 @@ from fsw.cobot.modules import (
     OutputInjection, PositionControl, RateControl, SensorInjection, TakeoffGate,
 )
 from fsw.cobot.offboard import OffboardInput
+from fsw.cobot.pair_control import PairControl
 from fsw.cobot.power import BatteryEstimator
 from fsw.cobot.topics import CobotBus, Home, VehicleState
 from hil.contract import SensorStep
@@ -58,6 +59,8 @@ class FlightSoftware:
         self.position = PositionControl(bus, params)
         self.attitude = AttitudeControl(bus, params)
         self.rate = RateControl(bus, params)
+        self.pair = PairControl(bus, params, self.commander, self.manual, self.offboard, self.navigator.mission,
+                                statustext)
         self.allocation = Allocation(bus, params)
         # (module, divider of the HIL rate), in the order they run
         table: list[tuple[Module, int]] = [
@@ -71,6 +74,7 @@ class FlightSoftware:
             (self.position, POSITION_DIVIDER),
             (self.attitude, 1),
             (self.rate, 1),
+            (self.pair, 1),
             (self.allocation, 1),
             (OutputInjection(bus, self.injector), 1),
             (FailureDetection(bus, self.failure_detector), 1),
@@ -87,6 +91,7 @@ class FlightSoftware:
         self.position.retune()
         self.attitude.retune()
         self.rate.retune()
+        self.pair.retune()
         self.allocation.retune()
 
     @property

@@ -17,7 +17,7 @@ from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, RESULT_TEMPORARILY_
 from fsw.core.params import ParamStore
 from fsw.core.schedule import Module
 from fsw.cobot.comm_chain import chain_problem, station
-from fsw.cobot.commander import Answer, Commander
+from fsw.cobot.commander import PAIR_MODES, Answer, Commander
 from fsw.cobot.failsafe import MANUAL_MODES
 from fsw.cobot.manual_control import ManualFlight, ManualInput, Sticks
 from fsw.cobot.mission_runner import mission_problem
@@ -55,8 +55,10 @@ class FlightModes(Module):
         status = bus.vehicle_status.latest
         if self._flown is not status.nav_state:
             self.follow(state)
-        if status.armed:
+        if status.armed and status.nav_state not in PAIR_MODES:  # the pair module drives those
             bus.setpoint.publish(self._setpoint(status.nav_state, state, now, dt))
+        elif bus.setpoint.latest is not None and status.nav_state in PAIR_MODES:
+            bus.setpoint.publish(None)
         landing = self.navigator.landing and bus.vehicle_status.latest.nav_state is self.navigator.mode
         if landing is not bus.nav_landing.latest:
             bus.nav_landing.publish(landing)
@@ -67,7 +69,7 @@ class FlightModes(Module):
         self._flown = mode
         if mode in MANUAL_MODES:
             self.manual_flight.enter(mode, state)
-        elif mode is not NavState.OFFBOARD:
+        elif mode is not NavState.OFFBOARD and mode not in PAIR_MODES:
             self.navigator.enter(mode, state, self.bus.home.latest)
 
     def _setpoint(self, mode: NavState, state: VehicleState, now: int, dt: float):

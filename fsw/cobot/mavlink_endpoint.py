@@ -35,6 +35,7 @@ AUTOPILOT_COMPONENT = mav.MAV_COMP_ID_AUTOPILOT1
 STATUSTEXT_LEN = 50
 MISSION_CURRENT_INTERVAL_S = 1.0  # PX4's mission manager sends MISSION_CURRENT once a second
 PARTNER_STATUS_US = 100_000  # SS_DOCK_STATUS to a docking partner at 10 Hz
+PAIR_SETPOINT_US = 100_000  # SS_PAIR_SETPOINT from a docked pair's top Cobot to its base at 10 Hz
 # Commands PX4 also takes when addressed to every system (target_system 0).
 BROADCAST_COMMANDS = frozenset({mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, mav.MAV_CMD_REQUEST_PROTOCOL_VERSION})
 
@@ -61,11 +62,13 @@ class MavlinkEndpoint:
         fsw.docking.send_command = self._command_to_cobot
         fsw.docking.final_answer = self._answer  # the answer to a command acknowledged IN_PROGRESS (the dock)
         self._next_partner_status = 0
+        self._next_pair_setpoint = 0
         self._inputs: dict[int, Callable[[MAVLinkMessage], None]] = {
             mav.MAVLINK_MSG_ID_COMMAND_LONG: self._command,
             mav.MAVLINK_MSG_ID_COMMAND_INT: self._command,
             mav.MAVLINK_MSG_ID_COMMAND_ACK: self._command_ack,
             mav.MAVLINK_MSG_ID_SS_DOCK_STATUS: self._dock_status,
+            mav.MAVLINK_MSG_ID_SS_PAIR_SETPOINT: self._pair_setpoint,
             mav.MAVLINK_MSG_ID_PARAM_REQUEST_LIST: self._param_list,
             mav.MAVLINK_MSG_ID_PARAM_REQUEST_READ: self._param_read,
             mav.MAVLINK_MSG_ID_PARAM_SET: self._param_set,
@@ -115,6 +118,11 @@ class MavlinkEndpoint:
             status = self.telemetry.dock_status()
             if status is not None:
                 self._send_to(dock.partner, self.codec.encode(status))
+        sp = self.fsw.pair.outgoing
+        if sp is not None and now_usec >= self._next_pair_setpoint:
+            self._next_pair_setpoint = now_usec + PAIR_SETPOINT_US
+            self._send_to(dock.partner, self.codec.encode(self.codec.mav.ss_pair_setpoint_encode(
+                now_usec // 1000 & 0xFFFFFFFF, sp.mode, sp.q, sp.thrust, sp.roll_rate, sp.turn_rate, sp.trim)))
 
     # --- input ------------------------------------------------------------------------------
     def handle(self, msg: MAVLinkMessage) -> None:
@@ -164,6 +172,11 @@ class MavlinkEndpoint:
         source = msg.get_srcSystem()
         if is_cobot(source) and source != self.sysid:
             self.fsw.docking.partner_status(source, msg, self.fsw.now)
+
+    def _pair_setpoint(self, msg: MAVLinkMessage) -> None:
+        source = msg.get_srcSystem()
+        if is_cobot(source) and source != self.sysid:
+            self.fsw.pair.received(source, msg, self.fsw.now)
 
     # --- offboard and manual control ------------------------------------------------------------
     def _position_target(self, msg: MAVLinkMessage) -> None:

@@ -10,8 +10,10 @@ import math
 from fsw.core.params import ParamStore
 from fsw.core.rotation import q_rotate
 from fsw.core.schedule import Module
-from fsw.cobot.commander import Commander
-from fsw.cobot.control.allocation import Mixer, rotors, thrust_to_output
+from fsw.core.mavlink import mav
+from fsw.cobot.commander import PAIR_MODES, Commander
+from fsw.cobot.control.allocation import Mixer, rotors, sign, thrust_to_output
+from fsw.cobot.control.pair import PairMixer, flying_demand
 from fsw.cobot.control.attitude import AttitudeController, attitude_controller
 from fsw.cobot.control.position import PositionController, position_gains
 from fsw.cobot.control.rate import RateController, rate_gains
@@ -23,13 +25,14 @@ from fsw.cobot.manual_control import ManualInput
 from fsw.cobot.offboard import OffboardInput
 from fsw.cobot.power import BatteryEstimator
 from fsw.cobot.topics import (
-    AttitudeSetpoint, AttitudeTarget, CobotBus, FailureStatus, Home, LandedState, NavState, PositionSetpoint, RateSetpoint,
-    Setpoint, Spool, VehicleState,
+    AttitudeSetpoint, AttitudeTarget, CobotBus, FailureStatus, Home, LandedState, NavState, PairDemand, PositionSetpoint,
+    RateSetpoint, Setpoint, Spool, VehicleState,
 )
 from hil.contract import SensorStep
 
 LIFTOFF_CLIMB_MPS = 0.1  # a landed vehicle's setpoint must ask for at least this climb to spin up
 Z_AXIS = (0.0, 0.0, 1.0)
+LEVEL_FOR_TAKEOFF = math.cos(math.radians(30.0))  # a docked pair tilted more lies on its side
 
 
 class SensorInjection(Module):
@@ -96,6 +99,8 @@ class TakeoffGate(Module):
         status, state = bus.vehicle_status.latest, bus.vehicle_state.latest
         if not status.armed or status.terminated or state is None:
             spool = Spool.DISARMED
+        elif status.nav_state in PAIR_MODES or bus.turtle.latest is not None:
+            spool = Spool.GROUND_IDLE  # the pair's own control or the turtle drives the rotors
         elif bus.land_detected.latest and not wants_liftoff(bus.setpoint.latest, state, self.p["MPC_THR_HOVER"]):
             spool = Spool.GROUND_IDLE
         else:
@@ -212,36 +217,60 @@ class RateControl(Module):
 
 class Allocation(Module):
     """Collective and torques to motor outputs; zero while not flying; the turtle's outputs while it
-    turns over on the ground (PX4's allocation takes a direct actuator setpoint the same way)."""
+    turns over on the ground (PX4's allocation takes a direct actuator setpoint the same way).
+    Docked, the pair's allocation (control/pair.py) gives this Cobot's share: of the pair's own
+    demand (rolling, the base following), or of the control chain's scaled to the pair."""
     name = "control_allocator"
 
     def __init__(self, bus: CobotBus, params: ParamStore):
         self.bus = bus
         self.p = params
         self.mixer = Mixer(rotors(params), airmode=params["MC_AIRMODE"] > 0)
+        self.pair = PairMixer(rotors(params))
         self.idle = [0.0] * self.mixer.motors
         bus.actuator_controls.publish(self.idle)
 
     def retune(self) -> None:
         self.mixer = Mixer(rotors(self.p), airmode=self.p["MC_AIRMODE"] > 0)
+        self.pair = PairMixer(rotors(self.p))
 
     def update(self, now: int, dt: float) -> None:
         bus = self.bus
         state = bus.vehicle_state.latest
+        armed = bus.vehicle_status.latest.armed
         turtle = bus.turtle.latest
-        if turtle is not None and bus.vehicle_status.latest.armed:  # turning over on the ground
+        if turtle is not None and armed:  # turning over on the ground
             bus.actuator_controls.publish(turtle)
+            return
+        dock = bus.dock_status.latest
+        docked = dock.state == mav.SS_DOCK_STATE_DOCKED
+        demand = bus.pair_demand.latest
+        if docked and armed and demand is not None:
+            self._share(demand, dock.role == mav.SS_DOCK_ROLE_ACTIVE)
             return
         if bus.spool.latest is not Spool.FLYING or state is None:
             if bus.actuator_controls.latest is not self.idle:
                 bus.actuator_controls.publish(self.idle)
             return
         torque = bus.torque_setpoint.latest
-        thrusts = self.mixer.mix(self._tilt_compensated(state, bus.attitude_target.latest), torque[0], torque[1],
-                                 torque[2])
+        collective = self._tilt_compensated(state, bus.attitude_target.latest)
+        if docked:  # the top Cobot flying the pair
+            thrust, pair_torque = flying_demand(collective, torque, self.p)
+            self._share(PairDemand(thrust, pair_torque), dock.role == mav.SS_DOCK_ROLE_ACTIVE)
+            return
+        thrusts = self.mixer.mix(collective, torque[0], torque[1], torque[2])
         bus.actuator_controls.publish([thrust_to_output(t) for t in thrusts])
-        if self.mixer.saturation != bus.saturation.latest:
-            bus.saturation.publish(self.mixer.saturation)
+        self._saturation(self.mixer.saturation)
+
+    def _share(self, demand: PairDemand, top: bool) -> None:
+        forces = self.pair.pair_forces(demand.thrust, demand.torque)
+        self.bus.actuator_controls.publish([thrust_to_output(t) for t in self.pair.share(forces, top)])
+        t = demand.torque
+        self._saturation((sign(t[0]), sign(t[1]), sign(t[2])) if self.pair.saturated else (0, 0, 0))
+
+    def _saturation(self, saturation: tuple[int, int, int]) -> None:
+        if saturation != self.bus.saturation.latest:
+            self.bus.saturation.publish(saturation)
 
     def _tilt_compensated(self, state: VehicleState, target: AttitudeTarget) -> float:
         """The collective that gives the position controller's vertical thrust at the attitude the
@@ -367,6 +396,11 @@ class CommanderModule(Module):
         c.home = bus.home.latest is not None
         c.battery = bus.battery.latest
         c.landed = bus.land_detected.latest
+        dock = bus.dock_status.latest
+        docked = dock.state == mav.SS_DOCK_STATE_DOCKED
+        c.docked_top = docked and dock.role == mav.SS_DOCK_ROLE_ACTIVE
+        c.docked_base = docked and dock.role == mav.SS_DOCK_ROLE_BASE
+        c.level = not (c.docked_top and c.landed) or q_rotate(state.q, Z_AXIS)[2] > LEVEL_FOR_TAKEOFF
         c.manual = self.manual.fresh(now)
         c.offboard = self.offboard.fresh(now)
         heartbeat = bus.gcs_heartbeat.latest

@@ -88,6 +88,9 @@ class LandedState(IntEnum):
     LANDING = mav.MAV_LANDED_STATE_LANDING
 
 
+SS_MAIN_MODE = 16  # custom main mode of the Shapeshifter's own modes
+
+
 class NavState(Enum):
     """PX4 navigation states this flight software flies."""
     MANUAL = "manual"
@@ -103,6 +106,8 @@ class NavState(Enum):
     ACRO = "acro"
     OFFBOARD = "offboard"
     STABILIZED = "stabilized"
+    ROLL = "roll"  # the dialect's: a docked pair rolling, driven through its top Cobot
+    PAIR_FOLLOW = "pair follow"  # the dialect's: a docked base following its top Cobot's setpoint
 
     @property
     def px4_mode(self) -> tuple[int, int]:
@@ -124,9 +129,13 @@ PX4_MODES: dict[NavState, tuple[int, int]] = {
     NavState.ACRO: (5, 0),
     NavState.OFFBOARD: (6, 0),
     NavState.STABILIZED: (7, 0),
+    # Outside PX4's main modes (1..11; its external modes are AUTO sub modes), declared by the dialect
+    NavState.ROLL: (SS_MAIN_MODE, 1),
+    NavState.PAIR_FOLLOW: (SS_MAIN_MODE, 2),
 }
-# What a (main, sub) custom mode selects; DESCEND is never selected by a user.
-SELECTABLE_MODES: dict[tuple[int, int], NavState] = {v: k for k, v in PX4_MODES.items() if k is not NavState.DESCEND}
+# What a (main, sub) custom mode selects; DESCEND and PAIR_FOLLOW are never selected by a user.
+SELECTABLE_MODES: dict[tuple[int, int], NavState] = {
+    v: k for k, v in PX4_MODES.items() if k not in (NavState.DESCEND, NavState.PAIR_FOLLOW)}
 
 
 NAN3: Vec = (float("nan"), float("nan"), float("nan"))
@@ -253,6 +262,18 @@ IDLE_DOCK = DockStatus(0, 0, 0, 0, float("nan"), 0.0, float("nan"), 0)
 
 
 @dataclass(slots=True)
+class PairDemand:
+    """What a docked pair asks of its rotors, in the pair's frame and units (control/pair.py):
+    collective (0 rolling) and torques, before each Cobot takes its own rotors' share."""
+    thrust: float
+    torque: Vec
+
+    def __init__(self, thrust: float, torque: Vec) -> None:
+        self.thrust = thrust
+        self.torque = torque
+
+
+@dataclass(slots=True)
 class FailureStatus:
     """The failure detector's output (PX4 failure_detector_status)."""
     attitude: bool
@@ -295,6 +316,8 @@ class CobotBus:
         self.turtle: Topic[list[float] | None] = Topic("turtle_outputs", None)  # motor outputs turning it over
         self.magnets_powered: Topic[bool] = Topic("dock_magnets", False)  # powered: released
         self.landed_state: Topic[LandedState] = Topic("landed_state", LandedState.ON_GROUND)
+        # a docked pair's demand when the pair's own control flies it (rolling, the base following)
+        self.pair_demand: Topic[PairDemand | None] = Topic("pair_demand", None)
 
     @property
     def now(self) -> int:

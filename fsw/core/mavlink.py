@@ -292,7 +292,7 @@ def px4_mode_parts(custom_mode: int) -> tuple[int, int]:
 PX4_MODE_NAMES: dict[tuple[int, int], str] = {
     (1, 0): "MANUAL", (2, 0): "ALTCTL", (3, 0): "POSCTL", (4, 1): "AUTO.READY", (4, 2): "AUTO.TAKEOFF",
     (4, 3): "AUTO.LOITER", (4, 4): "AUTO.MISSION", (4, 5): "AUTO.RTL", (4, 6): "AUTO.LAND", (5, 0): "ACRO",
-    (6, 0): "OFFBOARD", (7, 0): "STABILIZED",
+    (6, 0): "OFFBOARD", (7, 0): "STABILIZED", (16, 1): "ROLL", (16, 2): "PAIR.FOLLOW",
 }
 
 

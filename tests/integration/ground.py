@@ -10,6 +10,8 @@ import os
 import random
 import socket
 import struct
+import subprocess
+import sys
 import threading
 import time
 from contextlib import aclosing, asynccontextmanager
@@ -302,6 +304,13 @@ class Gcs:
     def close(self) -> None:
         self._closed.set()
         self.conn.close()
+
+
+def fault(*args: str) -> str:
+    """Run `shapeshifter fault ARGS` as a user would; its output."""
+    out = subprocess.run([sys.executable, "-m", "fsw.cli", "fault", *args], capture_output=True, text=True, timeout=30)
+    assert out.returncode == 0, out.stdout + out.stderr
+    return out.stdout
 
 
 def pid_of_cobot(children: list[int], sysid: int) -> int:

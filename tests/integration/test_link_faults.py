@@ -5,8 +5,6 @@ back; corrupted frames are dropped by their CRC and counted."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import time
 
 import pytest
@@ -19,20 +17,13 @@ from fsw.core.mavlink import mav
 from fsw.core.keys import HOMEBASE_SYSID
 from tests.integration.conftest import COBOTS
 from tests.integration.ground import (
-    Gcs, first, hears_ground_station, mavsdk_drone, node_status, silences_before_data_link_loss, until_logged,
+    Gcs, fault, first, hears_ground_station, mavsdk_drone, node_status, silences_before_data_link_loss, until_logged,
 )
 
 pytestmark = pytest.mark.integration
 
 SYSID = 2
 NODE = f"cobot-{SYSID}"
-
-
-def fault(*args: str) -> str:
-    """Run `shapeshifter fault ARGS` as a user would; its output."""
-    out = subprocess.run([sys.executable, "-m", "fsw.cli", "fault", *args], capture_output=True, text=True, timeout=30)
-    assert out.returncode == 0, out.stdout + out.stderr
-    return out.stdout
 
 
 async def insist(call, attempts: int = 6):

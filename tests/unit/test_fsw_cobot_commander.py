@@ -20,7 +20,7 @@ def full_battery(remaining=1.0):
 
 def all_good() -> Conditions:
     return Conditions(rates=True, attitude=True, altitude=True, position=True, home=True, manual=True, offboard=True, mission=True, imu=True,
-                      nav_fix=True, landed=True, battery=full_battery())
+                      nav_fix=True, landed=True, battery=full_battery(), docked_top=True, docked_base=True)
 
 
 def put_in(cmd, mode):
@@ -155,7 +155,7 @@ def test_requirement_texts_cover_every_need():
 
 def test_unsupported_mode(cmd):
     unsupported = [s for s in NavState if s not in USER_MODES]
-    assert set(unsupported) == {NavState.AUTO_READY, NavState.DESCEND}
+    assert set(unsupported) == {NavState.AUTO_READY, NavState.DESCEND, NavState.PAIR_FOLLOW}
     cmd.cond = all_good()
     for target in unsupported:
         answer = cmd.request_mode(target)
@@ -305,6 +305,20 @@ def test_auto_disarm_land_timer_restarts_on_bounce(ready, params):
     ready.update(2 * S + delay)  # would have expired counting from the first touchdown
     assert ready.armed
     ready.update(4 * S + delay)
+    assert not ready.armed
+
+
+def test_no_auto_disarm_in_the_pair_modes_and_leaving_one_starts_the_clock_afresh(ready, params):
+    """A docked pair rolls (or its base follows) landed and armed for as long as it likes."""
+    ready.cond.docked_top = True
+    assert ready.request_arm(0).ok and ready.request_mode(NavState.ROLL).ok
+    ready.update(3600 * S)
+    assert ready.armed
+    assert ready.request_mode(NavState.AUTO_LOITER).ok
+    delay = int(params["COM_DISARM_PRFLT"] * S)
+    ready.update(3600 * S + delay - 1)
+    assert ready.armed
+    ready.update(3600 * S + delay)
     assert not ready.armed
 
 

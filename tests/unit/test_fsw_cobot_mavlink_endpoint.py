@@ -369,7 +369,8 @@ def sticks_and_setpoint(link):
         0, SYSID, 1, mav.MAV_FRAME_LOCAL_NED, 0b110111000111, 0, 0, 0, 0.5, 0, 0, 0, 0, 0, 0, 0))
 
 
-MODES = sorted((k, v) for k, v in SELECTABLE_MODES.items() if v is not NavState.AUTO_READY)
+# ROLL needs a docked pair (test_fsw_cobot_pair_control.py)
+MODES = sorted((k, v) for k, v in SELECTABLE_MODES.items() if v not in (NavState.AUTO_READY, NavState.ROLL))
 
 
 @pytest.mark.parametrize("main,sub,mode", [(k[0], k[1], v) for k, v in MODES] + [(4, 0, NavState.AUTO_MISSION)],

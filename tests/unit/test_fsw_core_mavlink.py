@@ -163,6 +163,7 @@ PX4_MODES = {
     NavState.AUTO_READY: (4, 1), NavState.AUTO_TAKEOFF: (4, 2), NavState.AUTO_LOITER: (4, 3),
     NavState.AUTO_MISSION: (4, 4), NavState.AUTO_RTL: (4, 5), NavState.AUTO_LAND: (4, 6),
     NavState.DESCEND: (4, 6), NavState.ACRO: (5, 0), NavState.OFFBOARD: (6, 0), NavState.STABILIZED: (7, 0),
+    NavState.ROLL: (16, 1), NavState.PAIR_FOLLOW: (16, 2),  # the dialect's main mode, beyond PX4's
 }
 
 

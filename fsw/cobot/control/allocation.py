@@ -84,11 +84,11 @@ class Mixer:
             elif ti + yi < 0.0 and yi < 0:
                 k = min(k, -ti / yi)
         k = max(k, 0.0)
-        self.saturation = (_sign(roll) if rp_cut else 0, _sign(pitch) if rp_cut else 0, _sign(yaw) if k < 1.0 else 0)
+        self.saturation = (sign(roll) if rp_cut else 0, sign(pitch) if rp_cut else 0, sign(yaw) if k < 1.0 else 0)
         return [min(max(ti + k * yi, 0.0), 1.0) for ti, yi in zip(t, y)]
 
 
-def _sign(x: float) -> int:
+def sign(x: float) -> int:
     return (x > 0) - (x < 0)
 
 

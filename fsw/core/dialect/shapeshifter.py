@@ -2788,6 +2788,18 @@ enums["SS_FAULT_KIND"][7] = EnumEntry("SS_FAULT_DUPLICATION", """Duplication: va
 SS_FAULT_KIND_ENUM_END = 8
 enums["SS_FAULT_KIND"][8] = EnumEntry("SS_FAULT_KIND_ENUM_END", """""")
 
+# SS_PAIR_MODE
+enums["SS_PAIR_MODE"] = Enum()
+enums["SS_PAIR_MODE"].bitmask = False
+SS_PAIR_MODE_IDLE = 0
+enums["SS_PAIR_MODE"][0] = EnumEntry("SS_PAIR_MODE_IDLE", """Rotors off; the base disarms.""")
+SS_PAIR_MODE_ROLL = 1
+enums["SS_PAIR_MODE"][1] = EnumEntry("SS_PAIR_MODE_ROLL", """Rolling: track the body rates roll_rate (about the cylinder's axis) and yaw_rate (about the vertical) with a pure torque.""")
+SS_PAIR_MODE_FLY = 2
+enums["SS_PAIR_MODE"][2] = EnumEntry("SS_PAIR_MODE_FLY", """Flying docked: track the attitude q with the collective thrust.""")
+SS_PAIR_MODE_ENUM_END = 3
+enums["SS_PAIR_MODE"][3] = EnumEntry("SS_PAIR_MODE_ENUM_END", """""")
+
 # HL_FAILURE_FLAG
 enums["HL_FAILURE_FLAG"] = Enum()
 enums["HL_FAILURE_FLAG"].bitmask = True
@@ -6443,6 +6455,7 @@ MAVLINK_MSG_ID_SS_LINK_FAULT = 53002
 MAVLINK_MSG_ID_SS_LINK_STATS = 53003
 MAVLINK_MSG_ID_SS_DOCK_STATUS = 53004
 MAVLINK_MSG_ID_SS_DOCK_SENSE = 53005
+MAVLINK_MSG_ID_SS_PAIR_SETPOINT = 53006
 MAVLINK_MSG_ID_SYS_STATUS = 1
 MAVLINK_MSG_ID_SYSTEM_TIME = 2
 MAVLINK_MSG_ID_PING = 4
@@ -6945,6 +6958,54 @@ class MAVLink_ss_dock_sense_message(MAVLink_message):
 # Define name on the class for backwards compatibility (it is now msgname).
 # Done with setattr to hide the class variable from mypy.
 setattr(MAVLink_ss_dock_sense_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_pair_setpoint_message(MAVLink_message):
+    """
+    A docked pair's shared setpoint, from its top Cobot (which ground
+    control drives) to its base, a few times a second: each Cobot
+    computes its own rotors' share of the pair's allocation from its
+    own IMU, so only the setpoint crosses the radio. The base holds
+    the last one for SS_PAIR_TOUT, then idles.
+    """
+
+    id = MAVLINK_MSG_ID_SS_PAIR_SETPOINT
+    msgname = "SS_PAIR_SETPOINT"
+    fieldnames = ["time_boot_ms", "mode", "q", "thrust", "roll_rate", "yaw_rate", "trim"]
+    ordered_fieldnames = ["time_boot_ms", "q", "thrust", "roll_rate", "yaw_rate", "trim", "mode"]
+    fieldtypes = ["uint32_t", "uint8_t", "float", "float", "float", "float", "float"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {"mode": "SS_PAIR_MODE"}
+    fieldunits_by_name: Dict[str, str] = {"time_boot_ms": "ms", "roll_rate": "rad/s", "yaw_rate": "rad/s"}
+    native_format = bytearray(b"<IfffffB")
+    orders = [0, 6, 1, 2, 3, 4, 5]
+    lengths = [1, 4, 1, 1, 1, 2, 1]
+    array_lengths = [0, 4, 0, 0, 0, 2, 0]
+    crc_extra = 143
+    unpacker = struct.Struct("<I4ffff2fB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_boot_ms: int, mode: int, q: Sequence[float], thrust: float, roll_rate: float, yaw_rate: float, trim: Sequence[float]):
+        MAVLink_message.__init__(self, MAVLink_ss_pair_setpoint_message.id, MAVLink_ss_pair_setpoint_message.msgname)
+        self._fieldnames = MAVLink_ss_pair_setpoint_message.fieldnames
+        self._instance_field = MAVLink_ss_pair_setpoint_message.instance_field
+        self._instance_offset = MAVLink_ss_pair_setpoint_message.instance_offset
+        self.time_boot_ms = time_boot_ms
+        self.mode = mode
+        self.q = q
+        self.thrust = thrust
+        self.roll_rate = roll_rate
+        self.yaw_rate = yaw_rate
+        self.trim = trim
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_boot_ms, self.q[0], self.q[1], self.q[2], self.q[3], self.thrust, self.roll_rate, self.yaw_rate, self.trim[0], self.trim[1], self.mode), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_pair_setpoint_message, "name", mavlink_msg_deprecated_name_property())
 
 
 class MAVLink_sys_status_message(MAVLink_message):
@@ -17026,6 +17087,7 @@ mavlink_map: Dict[int, Type[MAVLink_message]] = {
     MAVLINK_MSG_ID_SS_LINK_STATS: MAVLink_ss_link_stats_message,
     MAVLINK_MSG_ID_SS_DOCK_STATUS: MAVLink_ss_dock_status_message,
     MAVLINK_MSG_ID_SS_DOCK_SENSE: MAVLink_ss_dock_sense_message,
+    MAVLINK_MSG_ID_SS_PAIR_SETPOINT: MAVLink_ss_pair_setpoint_message,
     MAVLINK_MSG_ID_SYS_STATUS: MAVLink_sys_status_message,
     MAVLINK_MSG_ID_SYSTEM_TIME: MAVLink_system_time_message,
     MAVLINK_MSG_ID_PING: MAVLink_ping_message,
@@ -17867,6 +17929,44 @@ class MAVLink(object):
 
         """
         self.send(self.ss_dock_sense_encode(time_usec, gap, lateral, angle, joint_force, partner, contact, latched), force_mavlink1=force_mavlink1)
+
+    def ss_pair_setpoint_encode(self, time_boot_ms: int, mode: int, q: Sequence[float], thrust: float, roll_rate: float, yaw_rate: float, trim: Sequence[float]) -> MAVLink_ss_pair_setpoint_message:
+        """
+        A docked pair's shared setpoint, from its top Cobot (which ground
+        control drives) to its base, a few times a second: each Cobot
+        computes its own rotors' share of the pair's allocation from
+        its own IMU, so only the setpoint crosses the radio. The base
+        holds the last one for SS_PAIR_TOUT, then idles.
+
+        time_boot_ms              : Timestamp (time since the sender booted). [ms] (type:uint32_t)
+        mode                      : What the pair does. (type:uint8_t, values:SS_PAIR_MODE)
+        q                         : FLY: attitude of the pair's frame (the top Cobot's FRD body) in NED, w x y z. (type:float)
+        thrust                    : FLY: collective thrust, normalized as one Cobot's (0..1). (type:float)
+        roll_rate                 : ROLL: body rate about the cylinder's axis (the pair's x). [rad/s] (type:float)
+        yaw_rate                  : ROLL: turn rate about the vertical (down positive). [rad/s] (type:float)
+        trim                      : ROLL: the top's integrator terms (normalized torque about the axis, and turning): the base adds its own proportional terms on its own gyro, so the two never wind up against each other. (type:float)
+
+        """
+        return MAVLink_ss_pair_setpoint_message(time_boot_ms, mode, q, thrust, roll_rate, yaw_rate, trim)
+
+    def ss_pair_setpoint_send(self, time_boot_ms: int, mode: int, q: Sequence[float], thrust: float, roll_rate: float, yaw_rate: float, trim: Sequence[float], force_mavlink1: bool = False) -> None:
+        """
+        A docked pair's shared setpoint, from its top Cobot (which ground
+        control drives) to its base, a few times a second: each Cobot
+        computes its own rotors' share of the pair's allocation from
+        its own IMU, so only the setpoint crosses the radio. The base
+        holds the last one for SS_PAIR_TOUT, then idles.
+
+        time_boot_ms              : Timestamp (time since the sender booted). [ms] (type:uint32_t)
+        mode                      : What the pair does. (type:uint8_t, values:SS_PAIR_MODE)
+        q                         : FLY: attitude of the pair's frame (the top Cobot's FRD body) in NED, w x y z. (type:float)
+        thrust                    : FLY: collective thrust, normalized as one Cobot's (0..1). (type:float)
+        roll_rate                 : ROLL: body rate about the cylinder's axis (the pair's x). [rad/s] (type:float)
+        yaw_rate                  : ROLL: turn rate about the vertical (down positive). [rad/s] (type:float)
+        trim                      : ROLL: the top's integrator terms (normalized torque about the axis, and turning): the base adds its own proportional terms on its own gyro, so the two never wind up against each other. (type:float)
+
+        """
+        self.send(self.ss_pair_setpoint_encode(time_boot_ms, mode, q, thrust, roll_rate, yaw_rate, trim), force_mavlink1=force_mavlink1)
 
     def sys_status_encode(self, onboard_control_sensors_present: int, onboard_control_sensors_enabled: int, onboard_control_sensors_health: int, load: int, voltage_battery: int, current_battery: int, battery_remaining: int, drop_rate_comm: int, errors_comm: int, errors_count1: int, errors_count2: int, errors_count3: int, errors_count4: int, onboard_control_sensors_present_extended: int = 0, onboard_control_sensors_enabled_extended: int = 0, onboard_control_sensors_health_extended: int = 0) -> MAVLink_sys_status_message:
         """

@@ -86,6 +86,12 @@
       <entry value="6" name="SS_FAULT_CORRUPTION"><description>Bit errors: value1 probability per bit (the MAVLink CRC must catch them).</description></entry>
       <entry value="7" name="SS_FAULT_DUPLICATION"><description>Duplication: value1 percent of frames delivered twice.</description></entry>
     </enum>
+    <enum name="SS_PAIR_MODE">
+      <description>What a docked pair's top Cobot asks its base to do with its rotors (SS_PAIR_SETPOINT).</description>
+      <entry value="0" name="SS_PAIR_MODE_IDLE"><description>Rotors off; the base disarms.</description></entry>
+      <entry value="1" name="SS_PAIR_MODE_ROLL"><description>Rolling: track the body rates roll_rate (about the cylinder's axis) and yaw_rate (about the vertical) with a pure torque.</description></entry>
+      <entry value="2" name="SS_PAIR_MODE_FLY"><description>Flying docked: track the attitude q with the collective thrust.</description></entry>
+    </enum>
   </enums>
   <messages>
     <message id="53000" name="SS_NODE_STATUS">
@@ -163,6 +169,16 @@
       <field type="uint8_t" name="partner">System id of the Cobot whose face is nearest (0: none).</field>
       <field type="uint8_t" name="contact">1 when the faces touch.</field>
       <field type="uint8_t" name="latched">Magnets holding a seated dock.</field>
+    </message>
+    <message id="53006" name="SS_PAIR_SETPOINT">
+      <description>A docked pair's shared setpoint, from its top Cobot (which ground control drives) to its base, a few times a second: each Cobot computes its own rotors' share of the pair's allocation from its own IMU, so only the setpoint crosses the radio. The base holds the last one for SS_PAIR_TOUT, then idles.</description>
+      <field type="uint32_t" name="time_boot_ms" units="ms">Timestamp (time since the sender booted).</field>
+      <field type="uint8_t" name="mode" enum="SS_PAIR_MODE">What the pair does.</field>
+      <field type="float[4]" name="q">FLY: attitude of the pair's frame (the top Cobot's FRD body) in NED, w x y z.</field>
+      <field type="float" name="thrust">FLY: collective thrust, normalized as one Cobot's (0..1).</field>
+      <field type="float" name="roll_rate" units="rad/s">ROLL: body rate about the cylinder's axis (the pair's x).</field>
+      <field type="float" name="yaw_rate" units="rad/s">ROLL: turn rate about the vertical (down positive).</field>
+      <field type="float[2]" name="trim">ROLL: the top's integrator terms (normalized torque about the axis, and turning): the base adds its own proportional terms on its own gyro, so the two never wind up against each other.</field>
     </message>
   </messages>
 </mavlink>
