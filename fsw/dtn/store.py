@@ -96,6 +96,15 @@ class BundleStore:
         if size is not None:
             self._bytes -= size[0]
 
+    def remember(self, key: str, until_ms: int) -> None:
+        """Note a bundle handled without storing it (delivered here on arrival): a later copy is a duplicate."""
+        with self._transaction():
+            self._db.execute("INSERT OR REPLACE INTO seen VALUES (?, ?)", (key, until_ms))
+
+    def known(self) -> list[str]:
+        """The keys of every bundle held or handled (a summary vector's content)."""
+        return [row[0] for row in self._db.execute("SELECT key FROM bundles UNION SELECT key FROM seen")]
+
     def set_copies(self, key: str, copies: int) -> None:
         with self._transaction():
             self._db.execute("UPDATE bundles SET copies = ? WHERE key = ?", (copies, key))
@@ -111,6 +120,13 @@ class BundleStore:
         if row is None:
             raise KeyError(key)
         return row[0]
+
+    def entry(self, key: str) -> Held:
+        row = self._db.execute("SELECT key, destination, size, received_ms, expires_ms, copies FROM bundles"
+                               " WHERE key = ?", (key,)).fetchone()
+        if row is None:
+            raise KeyError(key)
+        return Held(*row)
 
     def held(self) -> list[Held]:
         """Every stored bundle, oldest first."""

@@ -1,0 +1,263 @@
+"""A node's bundle agent: custody hop by hop, on DTN time passed in (no clock, no I/O of its own).
+
+The convergence layer between two swarm nodes carries `frame`s (a CBOR array):
+
+- [BUNDLE, bundle, copies]: a bundle, and how many of the sender's spray copies come with it;
+- [ACK, key]: the receiver has committed the bundle to its store (or delivered it, or had it):
+  only now does the sender count it as handed over;
+- [REFUSE, key, reason]: the receiver cannot take it (its quota is full); the sender keeps it;
+- [SUMMARY, digests]: what the sender holds or has handled (routing.py).
+
+Received, a bundle is checked as RFC 9171 5.6 asks (its CRCs by decoding, unknown blocks by
+their flags, its lifetime and hop limit), then delivered here if it is for this node, otherwise
+stored and acknowledged; duplicates (by bundle id) are acknowledged and dropped. The sender keeps
+a bundle until the next hop acknowledges it and sends it again after `retransmit_ms`; with each
+contact it follows the routing mode. Expired bundles are deleted. Every status the bundle asked
+for (received, forwarded, delivered, deleted, with the RFC's reason codes) is reported to its
+report-to endpoint by an administrative bundle, itself routed as any other. Malformed frames and
+bundles are counted and dropped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+from fsw.dtn import cbor
+from fsw.dtn.bundle import (
+    EID, Bundle, BundleError, BundleFlag, CreationTimestamp, ReasonCode, Status, bundle_age, decode_bundle, encode_bundle,
+    encode_status_report, endpoint, expiry_reason, forwarded, hop_limit_exceeded, make_bundle, parse_endpoint,
+    report_requested, status_report, unknown_block_verdict,
+)
+from fsw.dtn.routing import EPIDEMIC, SPRAY, SPRAY_COPIES, copies_left, decode_summary, digest, encode_summary, handovers
+from fsw.dtn.store import BundleStore, Held, QuotaFull, bundle_key
+
+BUNDLE, ACK, REFUSE, SUMMARY = 1, 2, 3, 4
+REPORT_LIFETIME_MS = 24 * 3600 * 1000
+
+
+class FrameError(ValueError):
+    """Bytes that are not a convergence-layer frame; the message says what is wrong."""
+
+
+def encode_frame(kind: int, *body: object) -> bytes:
+    return cbor.encode([kind, *body])
+
+
+def decode_frame(data: bytes) -> list:
+    try:
+        value = cbor.decode(data)
+    except cbor.CBORError as exc:
+        raise FrameError(str(exc)) from None
+    shapes = {BUNDLE: (bytes, int), ACK: (str,), REFUSE: (str, int), SUMMARY: (bytes,)}
+    if not isinstance(value, list) or not value or value[0] not in shapes:
+        raise FrameError(f"not a frame: {value!r:.60}")
+    kind, body = value[0], value[1:]
+    types = shapes[kind]
+    if len(body) != len(types) or not all(isinstance(v, t) and not isinstance(v, bool) for v, t in zip(body, types)):
+        raise FrameError(f"frame kind {kind}: {len(types)} fields of {[t.__name__ for t in types]} expected")
+    return value
+
+
+@dataclass
+class Counters:
+    created: int = 0
+    received: int = 0
+    duplicates: int = 0
+    delivered: int = 0
+    forwarded: int = 0  # handed over: the next hop acknowledged
+    sent: int = 0  # bundle frames sent, retransmissions included
+    refused: int = 0  # not taken: the quota was full
+    expired: int = 0
+    deleted: int = 0  # deleted on receipt: unknown blocks, hop limit, lifetime
+    malformed: int = 0  # frames or bundles that did not decode
+    reports: int = 0
+
+
+@dataclass
+class InFlight:
+    sent_ms: int
+    copies: int
+
+
+@dataclass
+class Agent:
+    node: str  # "cobot-K", "homebase", "earth"
+    store: BundleStore
+    send: Callable[[str, bytes], None]  # to a contact: its node name and a frame
+    deliver: Callable[[Bundle], None]  # a bundle for one of this node's services
+    mode: str = EPIDEMIC
+    retransmit_ms: int = 2000
+    summary_every_ms: int = 5000
+    max_in_flight: int = 8  # bundles sent to one contact and not yet acknowledged
+    counters: Counters = field(default_factory=Counters)
+    contacts: set[str] = field(default_factory=set)
+    _in_flight: dict[tuple[str, str], InFlight] = field(default_factory=dict)
+    _peer_has: dict[str, frozenset[bytes]] = field(default_factory=dict)
+    _refused_by: dict[str, int] = field(default_factory=dict)  # contact -> when its quota refused
+    _next_summary: dict[str, int] = field(default_factory=dict)
+    _sequence: int = 0
+    _last_created: int = -1
+
+    def __post_init__(self) -> None:
+        if self.mode not in (EPIDEMIC, SPRAY):
+            raise ValueError(f"routing mode {self.mode!r}: {EPIDEMIC} or {SPRAY}")
+        self.node_id = endpoint(self.node)
+
+    # --- bundles of this node's own ---------------------------------------------------------------
+    def submit(self, service: str, destination: EID, payload: bytes, now_ms: int, lifetime_ms: int,
+               flags: int = 0, report_to: EID | None = None) -> Bundle:
+        """A bundle from this node's `service`, stored to go (QuotaFull when it does not fit); its
+        reports, when `flags` ask for any, go to `report_to` (default: this node)."""
+        bundle = self._create(endpoint(self.node, service), destination, payload, now_ms, lifetime_ms, flags,
+                              report_to or self.node_id)
+        self.counters.created += 1
+        return bundle
+
+    def _create(self, source: EID, destination: EID, payload: bytes, now_ms: int, lifetime_ms: int, flags: int,
+                report_to: EID) -> Bundle:
+        sequence = self._sequence if now_ms == self._last_created else 0
+        self._sequence, self._last_created = sequence + 1, now_ms
+        bundle = make_bundle(source, destination, payload, CreationTimestamp(now_ms, sequence), lifetime_ms,
+                             flags=flags, report_to=report_to)
+        self._accept(bundle, now_ms, SPRAY_COPIES if self.mode == SPRAY else 1)
+        return bundle
+
+    def _accept(self, bundle: Bundle, now_ms: int, copies: int) -> bool:
+        """Deliver a bundle for this node, or store it to forward: False for a duplicate."""
+        key, expires = bundle_key(bundle.id), now_ms + bundle.primary.lifetime - bundle_age(bundle, now_ms)
+        if parse_endpoint(bundle.primary.destination)[0] == self.node:
+            if self.store.seen(key):
+                return False
+            self.deliver(bundle)
+            self.store.remember(key, expires)
+            self.counters.delivered += 1
+            self._report(bundle, Status.DELIVERED, ReasonCode.NO_INFO, now_ms)
+            return True
+        return self.store.add(bundle, encode_bundle(bundle), now_ms, expires, copies)
+
+    # --- the convergence layer ------------------------------------------------------------------
+    def on_frame(self, peer: str, data: bytes, now_ms: int) -> None:
+        try:
+            frame = decode_frame(data)
+        except FrameError:
+            self.counters.malformed += 1
+            return
+        kind = frame[0]
+        if kind == BUNDLE:
+            self._received(peer, frame[1], frame[2], now_ms)
+        elif kind == ACK:
+            self._acknowledged(peer, frame[1], now_ms)
+        elif kind == REFUSE:
+            if self._in_flight.pop((peer, frame[1]), None) is not None:
+                self._refused_by[peer] = now_ms
+        else:
+            try:
+                self._peer_has[peer] = decode_summary(frame[1])
+            except ValueError:
+                self.counters.malformed += 1
+
+    def _received(self, peer: str, data: bytes, copies: int, now_ms: int) -> None:
+        try:
+            bundle = decode_bundle(data)
+        except BundleError:
+            self.counters.malformed += 1  # nothing in it can be trusted: no report, no acknowledgement
+            return
+        self.counters.received += 1
+        key = bundle_key(bundle.id)
+        verdict = unknown_block_verdict(bundle)
+        reason = verdict.reason
+        kept = verdict.bundle
+        if kept is not None:
+            if verdict.report:
+                self._report(kept, Status.RECEIVED, reason, now_ms)
+            expired = expiry_reason(kept, now_ms)
+            if expired is not None:
+                kept, reason = None, expired
+            elif hop_limit_exceeded(kept):
+                kept, reason = None, ReasonCode.HOP_LIMIT_EXCEEDED
+        if kept is None:  # deleted here, as the RFC asks: the previous hop need not keep it either
+            self.counters.deleted += 1
+            self._report(bundle, Status.DELETED, reason, now_ms)
+            self.send(peer, encode_frame(ACK, key))
+            return
+        try:
+            fresh = self._accept(kept, now_ms, max(copies, 1))
+        except QuotaFull:
+            self.counters.refused += 1
+            self._report(kept, Status.DELETED, ReasonCode.DEPLETED_STORAGE, now_ms)
+            self.send(peer, encode_frame(REFUSE, key, int(ReasonCode.DEPLETED_STORAGE)))
+            return
+        if fresh and not verdict.report:
+            self._report(kept, Status.RECEIVED, ReasonCode.NO_INFO, now_ms)
+        elif not fresh:
+            self.counters.duplicates += 1
+        self.send(peer, encode_frame(ACK, key))
+
+    def _acknowledged(self, peer: str, key: str, now_ms: int) -> None:
+        flight = self._in_flight.pop((peer, key), None)
+        if flight is None or not self.store.holds(key):
+            return  # a late or repeated acknowledgement
+        self.counters.forwarded += 1
+        self._peer_has[peer] = self._peer_has.get(peer, frozenset()) | {digest(key)}
+        held = self.store.entry(key)
+        to_destination = parse_endpoint(held.destination)[0] == peer
+        left = copies_left(self.mode, held, flight.copies, to_destination)
+        self._report(decode_bundle(self.store.data(key)), Status.FORWARDED, ReasonCode.NO_INFO, now_ms)
+        if left == 0:
+            self.store.release(key, remember_until_ms=held.expires_ms)
+        elif left != held.copies:
+            self.store.set_copies(key, left)
+
+    # --- time ------------------------------------------------------------------------------------
+    def tick(self, now_ms: int) -> None:
+        """Expire, summarise to the contacts, and send each contact what routing hands it."""
+        for held in self.store.expired(now_ms):
+            self.counters.expired += 1
+            self._report(decode_bundle(self.store.data(held.key)), Status.DELETED, ReasonCode.LIFETIME_EXPIRED, now_ms)
+            self.store.release(held.key)
+        self.store.forget(now_ms)
+        for peer in sorted(self.contacts):
+            if now_ms >= self._next_summary.get(peer, 0):
+                self._next_summary[peer] = now_ms + self.summary_every_ms
+                self.send(peer, encode_frame(SUMMARY, encode_summary(self.store.known())))
+            self._send_to(peer, now_ms)
+
+    def _send_to(self, peer: str, now_ms: int) -> None:
+        refused = self._refused_by.get(peer)
+        if refused is not None and now_ms - refused < self.retransmit_ms:
+            return
+        waiting = [k for (p, k), f in self._in_flight.items() if p == peer and now_ms - f.sent_ms < self.retransmit_ms]
+        room = self.max_in_flight - len(waiting)
+        for h in handovers(self.mode, self.store.held(), peer, self._peer_has.get(peer, frozenset())):
+            if room <= 0:
+                return
+            if h.key in waiting:
+                continue
+            bundle = decode_bundle(self.store.data(h.key))
+            residence = max(0, now_ms - self.store.entry(h.key).received_ms)
+            self.send(peer, encode_frame(BUNDLE, encode_bundle(forwarded(bundle, self.node_id, residence)), h.copies))
+            self._in_flight[(peer, h.key)] = InFlight(now_ms, h.copies)
+            self.counters.sent += 1
+            room -= 1
+
+    def contact_lost(self, peer: str) -> None:
+        """The radio no longer reaches `peer`: what was in flight to it is sent again elsewhere or later."""
+        self.contacts.discard(peer)
+        for pair in [p for p in self._in_flight if p[0] == peer]:
+            del self._in_flight[pair]
+
+    # --- status reports -----------------------------------------------------------------------------
+    def _report(self, subject: Bundle, status: Status, reason: int, now_ms: int) -> None:
+        if subject.primary.flags & BundleFlag.ADMIN_RECORD or not report_requested(subject, status):
+            return  # reports are never reported on (RFC 9171 5.1)
+        record = encode_status_report(status_report(subject, [status], reason, now_ms))
+        try:
+            self._create(self.node_id, subject.primary.report_to, record, now_ms, REPORT_LIFETIME_MS,
+                         BundleFlag.ADMIN_RECORD, self.node_id)
+        except QuotaFull:
+            return  # a report that does not fit is not worth a bundle that does
+        self.counters.reports += 1
+
+    def held(self) -> list[Held]:
+        return self.store.held()
