@@ -43,6 +43,7 @@ bench: native
 	$(PY) -m bench.radio_links
 	$(PY) -m bench.radio_mesh
 	$(PY) -m bench.energy_closed_loop
+	$(PY) -m bench.dtn_store
 
 # Regenerate the committed MAVLink dialect module from its XML (tests check they agree).
 dialect: $(STAMP)

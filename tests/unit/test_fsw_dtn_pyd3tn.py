@@ -12,12 +12,16 @@ fragment, the total ADU length where the RFC asks for the fragment's payload len
 This file is the one place pyD3TN enters (it is a test dependency only).
 """
 
+import asyncio
+import socket
+import threading
 from dataclasses import replace
 from datetime import timedelta
 
 import pytest
 from pyd3tn import bundle7 as p7
 from pyd3tn.helpers import DTN_EPOCH
+from pyd3tn.mtcp import MTCPConnection, MTCPSocket
 
 from fsw.dtn import cbor
 from fsw.dtn.bundle import (
@@ -25,6 +29,7 @@ from fsw.dtn.bundle import (
     Status, StatusItem, decode_bundle, decode_status_report, encode_bundle, encode_status_report, endpoint, forwarded,
     fragment, make_bundle, reassemble, report_requested, status_report, unknown_block_verdict,
 )
+from fsw.dtn.mtcp import MtcpServer, send_bundles
 
 CREATED_MS = 800_000_000_123  # DTN time
 COBOT, EARTH = "dtn://cobot-3/science", "dtn://earth/science"
@@ -213,3 +218,43 @@ def test_pyd3tn_reports_on_a_fragment_carry_the_total_length():
     ours_subject = status_report(decode_bundle(bytes(subject)), [Status.DELIVERED], ReasonCode.NO_INFO, 0).subject
     assert (ours_subject.fragment_offset, ours_subject.fragment_length) == (40, 40)
     assert ours_subject == decode_bundle(bytes(subject)).id
+
+
+# --- MTCP, µD3TN's convergence layer -------------------------------------------------------------
+
+def test_their_mtcp_client_sends_a_bundle_that_is_received_here():
+    async def run():
+        got = []
+        server = MtcpServer(lambda peer, bundle: got.append(bundle))
+        port = await server.start("127.0.0.1", 0)
+
+        def client():
+            with MTCPConnection("127.0.0.1", port, timeout=5) as conn:
+                conn.send_bundle(bytes(theirs(report_to_eid="dtn://cobot-3/", lifetime=3600)))
+        await asyncio.to_thread(client)
+        for _ in range(200):
+            if got:
+                break
+            await asyncio.sleep(0.01)
+        await server.close()
+        return got
+    (wire,) = asyncio.run(run())
+    assert decode_bundle(wire).payload == b"spectrum"
+
+
+def test_a_bundle_sent_from_here_is_received_by_their_mtcp_socket():
+    listener = socket.create_server(("127.0.0.1", 0))
+    port = listener.getsockname()[1]
+    received = []
+
+    def serve():
+        conn, _ = listener.accept()
+        received.append(MTCPSocket(conn, timeout=5).recv_bundle())
+        conn.close()
+    thread = threading.Thread(target=serve)
+    thread.start()
+    asyncio.run(send_bundles("127.0.0.1", port, [encode_bundle(ours())]))
+    thread.join(timeout=10)
+    listener.close()
+    (wire,) = received
+    assert p7.Bundle.parse(wire).payload_block.data == b"spectrum"
