@@ -39,6 +39,8 @@ from fsw.core.mavlink import Codec, WireFormat, mav
 MAGIC = 0xA1  # high nibble 0xA: a mesh packet; low nibble: header version 1
 DATA = 1  # payload: one or more raw MAVLink frames
 BEACON = 2  # payload: the sender's neighbours and how well it hears them (`encode_beacon`)
+BUNDLES = 3  # payload: one DTN convergence-layer frame (fsw/dtn/agent.py), for a neighbour only
+KINDS = (DATA, BEACON, BUNDLES)
 BROADCAST = 255  # as dst: every node; as next_hop: flood (every node relays once)
 SEQ_MASK = 0xFFFF
 
@@ -78,7 +80,7 @@ def decode_packet(data: bytes) -> Packet:
     magic, kind, src, dst, tx, next_hop, seq, ttl, length = HEADER.unpack_from(data)
     if magic != MAGIC:
         raise RadioError(f"bad magic/version byte 0x{magic:02x} (expected 0x{MAGIC:02x})")
-    if kind not in (DATA, BEACON):
+    if kind not in KINDS:
         raise RadioError(f"unknown packet kind {kind}")
     if length != len(data) - HEADER.size:
         raise RadioError(f"header says {length} payload bytes, {len(data) - HEADER.size} present")
@@ -346,13 +348,14 @@ class RadioTx:
     other divide one channel's airtime between them, and contention is fair as a CSMA MAC's
     random backoff makes it: a radio with something to send that has had less than an equal share
     of the air among the transmitters it hears takes its turn instead of deferring. Control
-    packets (beacons) go before data, so routing survives a saturated channel. A packet that
-    would overfill its queue is dropped and counted, as a radio's buffer does."""
+    packets (beacons) go before data, so routing survives a saturated channel, and bulk (DTN
+    bundles) after it, so MAVLink keeps priority. A packet that would overfill its queue is
+    dropped and counted, as a radio's buffer does; each class has a queue of its own."""
 
     def __init__(self, queue_limit_bytes: int, window_usec: int = CONTENTION_WINDOW_US):
         self.queue_limit_bytes = queue_limit_bytes
-        self._queues: tuple[deque[bytes], deque[bytes]] = (deque(), deque())  # control, data
-        self._bytes = [0, 0]
+        self._queues: tuple[deque[bytes], deque[bytes], deque[bytes]] = (deque(), deque(), deque())  # control, data, bulk
+        self._bytes = [0, 0, 0]
         self._free_at = -math.inf  # when the channel finishes what it sent last
         self._window_usec = window_usec
         self._own = RateWindow(window_usec)  # its own airtime (µs) over the window
@@ -364,9 +367,9 @@ class RadioTx:
         self._below_share = False
         self.dropped = 0
 
-    def enqueue(self, packet: bytes, now: int, control: bool = False) -> bool:
+    def enqueue(self, packet: bytes, now: int, control: bool = False, bulk: bool = False) -> bool:
         """Queue a packet; False (and counted) when its queue has no room for it."""
-        i = 0 if control else 1
+        i = 0 if control else 2 if bulk else 1
         if self._bytes[i] + len(packet) > self.queue_limit_bytes:
             self.dropped += 1
             return False
@@ -413,7 +416,7 @@ class RadioTx:
         """The packets whose transmission has ended by `now`, in order."""
         out: list[bytes] = []
         while rate_bps > 0:
-            i = 0 if self._queues[0] else 1
+            i = 0 if self._queues[0] else 1 if self._queues[1] else 2
             queue = self._queues[i]
             if not queue:
                 break
@@ -431,11 +434,11 @@ class RadioTx:
 
     @property
     def queued(self) -> int:
-        return len(self._queues[0]) + len(self._queues[1])
+        return len(self._queues[0]) + len(self._queues[1]) + len(self._queues[2])
 
     @property
     def queued_bytes(self) -> int:
-        return self._bytes[0] + self._bytes[1]
+        return self._bytes[0] + self._bytes[1] + self._bytes[2]
 
 
 # --- statistics ------------------------------------------------------------------------------------
@@ -932,7 +935,8 @@ class MeshNode:
         self.counters = MeshCounters()
         self.beacon_period_usec = beacon_period_usec
         self.max_hops = max_hops
-        self._seq = {DATA: 0, BEACON: 0}
+        self._seq = {DATA: 0, BEACON: 0, BUNDLES: 0}
+        self.bundle_frames: list[tuple[int, bytes]] = []  # (neighbour, frame) received, for the DTN agent to take
         self._next_beacon = 0  # simulation time starts at 0: the first tick beacons
         self._rate_key: tuple | None = None
         self._rate = float(NOMINAL_BANDWIDTH)
@@ -942,6 +946,16 @@ class MeshNode:
         hop = BROADCAST if dst == BROADCAST else self._route(dst, now)
         return self.tx.enqueue(encode_packet(Packet(DATA, self.node, dst, self.node, hop, self._next_seq(DATA),
                                                     self.max_hops, frames)), now)
+
+    def send_bundle_frame(self, frame: bytes, neighbour: int, now: int) -> bool:
+        """A DTN frame to a neighbour, one hop and never relayed (the DTN agents are the hops), at
+        the lowest priority; False if its queue dropped it."""
+        return self.tx.enqueue(encode_packet(Packet(BUNDLES, self.node, neighbour, self.node, neighbour,
+                                                    self._next_seq(BUNDLES), 0, frame)), now, bulk=True)
+
+    def contacts(self) -> list[int]:
+        """The nodes this one hears directly now (their beacons arrive): a DTN agent's contacts."""
+        return sorted(self.neighbours.peers())
 
     def on_air(self, data: bytes, now: int) -> list[bytes]:
         """Hear one transmission; the payloads delivered to this node by `now`."""
@@ -1026,6 +1040,10 @@ class MeshNode:
             return self._on_flood(p, now)
         if p.next_hop != self.node:
             return None  # unicast for another relay, overheard (the swarm's air does not bring these)
+        if p.kind == BUNDLES:
+            if p.dst == self.node:
+                self.bundle_frames.append((p.src, p.payload))
+            return None
         if p.dst == self.node:
             return p.payload
         if p.ttl == 0:

@@ -945,3 +945,29 @@ def test_a_transmitter_new_to_the_window_counts_as_a_contender_in_the_same_step(
     tx.defer(10_000, 7, 1_000)  # heard again: still one contender
     assert tx._contenders(10_000) == 2
     assert tx._contenders(10_000 + CONTENTION_WINDOW_US) == 0  # both silent for a window
+
+
+# --- DTN bundle frames: one hop, the lowest priority -------------------------------------------------
+
+def test_a_bundle_frame_reaches_its_neighbour_only_and_is_never_relayed():
+    air = Air([HB, 1, 2, 3, 4], CHAIN)
+    air.run(4.0)
+    assert air.nodes[2].contacts() == [1, 3]  # heard directly: a DTN agent's contacts
+    assert air.nodes[2].send_bundle_frame(b"frame", 3, air.now)
+    assert air.nodes[2].send_bundle_frame(b"far", 4, air.now)  # not a neighbour: nobody takes it in
+    air.run(0.5)
+    assert air.nodes[3].bundle_frames == [(2, b"frame")]
+    assert all(air.nodes[n].bundle_frames == [] for n in (HB, 1, 2, 4))
+    assert all(air.payloads(n) == [] for n in air.nodes)  # not MAVLink: never handed on as frames
+
+
+def test_mavlink_goes_before_bundles_on_a_busy_radio():
+    tx = RadioTx(queue_limit_bytes=10_000)
+    tx.enqueue(b"b" * 100, 0, bulk=True)
+    tx.enqueue(b"d" * 100, 0)
+    tx.enqueue(b"c" * 10, 0, control=True)
+    assert [p[:1] for p in tx.due(10**6, 8000.0)] == [b"c", b"d", b"b"]
+    assert tx.queued == 0 and tx.queued_bytes == 0
+    for _ in range(100):  # bundles fill their own queue, never MAVLink's
+        tx.enqueue(b"b" * 1000, 0, bulk=True)
+    assert tx.enqueue(b"d" * 1000, 0) and not tx.enqueue(b"b" * 1000, 0, bulk=True)
