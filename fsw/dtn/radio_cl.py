@@ -1,0 +1,66 @@
+"""A node's bundle agent on its radio: the convergence layer between swarm nodes.
+
+The agent's frames travel as the radio's own class of traffic (`MeshNode.send_bundle_frame`:
+one hop, behind MAVLink), so the radio's bandwidth, loss and injected faults apply to them; its
+contacts are the nodes the radio hears directly, and a node that drops out of them is a contact
+lost (what was in flight to it goes again elsewhere or later). The agent runs on DTN time, the
+node's simulation time from `epoch_ms` (the DTN time at which the run's simulation time is 0).
+Radio nodes are named as the DTN nodes are: Cobot K is "cobot-K", radio node 200 "homebase".
+"""
+
+from __future__ import annotations
+
+from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, cobot_node, is_cobot, sysid_of_cobot_node
+from fsw.core.radio import MeshNode
+from fsw.dtn.agent import Agent
+
+TICK_US = 100_000  # the agent looks at its store and contacts 10 times a simulated second
+
+
+def node_name(radio_node: int) -> str | None:
+    if radio_node == HOMEBASE_SYSID:
+        return HOMEBASE_NODE
+    return cobot_node(radio_node) if is_cobot(radio_node) else None
+
+
+def radio_node(name: str) -> int | None:
+    return HOMEBASE_SYSID if name == HOMEBASE_NODE else sysid_of_cobot_node(name)
+
+
+class RadioConvergence:
+    def __init__(self, agent: Agent, mesh: MeshNode, epoch_ms: int):
+        self.agent = agent
+        self.mesh = mesh
+        self.epoch_ms = epoch_ms
+        self.unroutable = 0  # frames for a node that is not on the radio (Earth is not)
+        self._now_usec = 0
+        self._next_tick = 0
+        agent.send = self._send
+
+    def _send(self, peer: str, frame: bytes) -> None:
+        node = radio_node(peer)
+        if node is None:
+            self.unroutable += 1
+        else:
+            self.mesh.send_bundle_frame(frame, node, self._now_usec)  # a full queue: sent again later
+
+    def dtn_time(self, now_usec: int) -> int:
+        return self.epoch_ms + now_usec // 1000
+
+    def step(self, now_usec: int) -> None:
+        """Hand the agent what the radio brought, and on its tick its contacts and time."""
+        self._now_usec = now_usec
+        now_ms = self.dtn_time(now_usec)
+        frames, self.mesh.bundle_frames = self.mesh.bundle_frames, []
+        for src, frame in frames:
+            name = node_name(src)
+            if name is not None:
+                self.agent.on_frame(name, frame, now_ms)
+        if now_usec < self._next_tick:
+            return
+        self._next_tick = now_usec + TICK_US
+        heard = {name for name in map(node_name, self.mesh.contacts()) if name is not None}
+        for lost in self.agent.contacts - heard:
+            self.agent.contact_lost(lost)
+        self.agent.contacts = heard
+        self.agent.tick(now_ms)
