@@ -27,6 +27,7 @@ from fsw.core.tlog import TlogWriter
 from fsw.cobot.commands import command_of
 from fsw.cobot.flight import FlightSoftware
 from fsw.cobot.mavlink_endpoint import MavlinkEndpoint
+from fsw.dtn.radio_cl import open_node, status_message
 from hil.contract import HIL_STATE, decode_step, encode_actuators, step_frames
 
 log = logging.getLogger("cobot")
@@ -34,6 +35,7 @@ log = logging.getLogger("cobot")
 STATUS_PERIOD_US = 1_000_000
 TRUTH_LOG_PERIOD_US = 100_000
 RADIO_STATUS_PERIOD_S = 1.0
+DTN_STATUS_PERIOD_S = 1.0  # SS_DTN_STATUS, the bundle agent's store and counters
 # Frames of 5 steps go out as one radio packet: each packet costs a Zenoh hop and the radio layer
 # of every node that takes it in, so packets per second, not bytes, are what a swarm's air costs.
 RADIO_BATCH_US = 20_000
@@ -61,6 +63,9 @@ class CobotNode:
         self.endpoint = MavlinkEndpoint(sysid, self.fsw, params, self._outbox.append, mission_path, self._to_cobot)
         self.tlog = TlogWriter(run_dir / "logs" / f"{self.node}.tlog", time.time_ns() // 1000) if run_dir else None
         self.radio = RadioPort(self.node, sysid, sysid, air)
+        self.dtn = open_node(self.node, self.radio.mesh, run_dir, int(params["SS_DTN_QUOTA"]) * 1024,
+                             int(params["SS_DTN_ROUTING"]))
+        self.endpoint.telemetry.add_builder(mav.MAVLINK_MSG_ID_SS_DTN_STATUS, self._dtn_status, DTN_STATUS_PERIOD_S)
         self.endpoint.telemetry.add_builder(mav.MAVLINK_MSG_ID_RADIO_STATUS, self._radio_status, RADIO_STATUS_PERIOD_S)
         self.radio_queue_full = 0
         self.bad_steps = 0  # sensor datagrams that were not a step
@@ -139,6 +144,7 @@ class CobotNode:
         now = self._time_usec
         for delivered in self.radio.poll(now):
             self._on_radio(delivered)
+        self.dtn.step(now)
         self.endpoint.after_step(now)
         if now >= self._next_flush:  # one radio packet per 20 ms, not per step
             self._next_flush = now + RADIO_BATCH_US
@@ -152,10 +158,14 @@ class CobotNode:
         return None
 
     def close(self) -> None:
-        """The Cobot stops: its radio leaves the air and its log is written out."""
+        """The Cobot stops: its radio leaves the air, its bundle store and its log are closed."""
         self.radio.close()
+        self.dtn.close()
         if self.tlog is not None:
             self.tlog.close()
+
+    def _dtn_status(self):
+        return status_message(self.endpoint.codec.mav, self.dtn, self._time_usec)
 
     def _log_truth(self) -> None:
         truth = step_frames(self._datagram).get(HIL_STATE.id)

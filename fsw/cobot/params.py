@@ -11,6 +11,7 @@ from fsw.core.params import ParamSpec, iparam
 from fsw.cobot import commander, dock_control, docking, estimator, failsafe, failure_detector, failure_injection
 from fsw.cobot import land_detector, manual_control, navigator, power
 from fsw.cobot.control import allocation, attitude, pair, position, rate, roll
+from fsw.dtn import radio_cl
 
 SYSTEM = [
     iparam("MAV_SYS_ID", 1, 1, 250, "", "MAVLink system id"),
@@ -21,4 +22,5 @@ SYSTEM = [
 ALL: list[ParamSpec] = (allocation.PARAMS + rate.PARAMS + attitude.PARAMS + position.PARAMS + navigator.PARAMS
                         + failsafe.PARAMS + failure_detector.PARAMS + commander.PARAMS + land_detector.PARAMS
                         + SYSTEM + power.PARAMS + estimator.PARAMS + failure_injection.PARAMS + manual_control.PARAMS
-                        + docking.PARAMS + dock_control.PARAMS + pair.PARAMS + roll.PARAMS)
+                        + docking.PARAMS + dock_control.PARAMS + pair.PARAMS + roll.PARAMS
+                        + radio_cl.PARAMS)

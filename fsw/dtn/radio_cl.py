@@ -10,11 +10,31 @@ Radio nodes are named as the DTN nodes are: Cobot K is "cobot-K", radio node 200
 
 from __future__ import annotations
 
+import logging
+from pathlib import Path
+
 from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, cobot_node, is_cobot, sysid_of_cobot_node
+from fsw.core.mavlink import MAVLinkMessage
+from fsw.core.params import ParamSpec, iparam
 from fsw.core.radio import MeshNode
 from fsw.dtn.agent import Agent
+from fsw.dtn.bundle import Bundle
+from fsw.dtn.routing import MODES
+from fsw.dtn.store import BundleStore
+
+log = logging.getLogger("dtn")
 
 TICK_US = 100_000  # the agent looks at its store and contacts 10 times a simulated second
+# The DTN time of the run's simulation time 0: the mission's declared start, 2036-01-01T00:00Z
+# (DTN time counts ms from 2000-01-01T00:00Z), the same in every process of a run.
+MISSION_EPOCH_MS = 1_136_073_600_000
+DEFAULT_QUOTA_KB = 65_536
+UINT32_MAX = 2**32 - 1
+
+PARAMS: list[ParamSpec] = [
+    iparam("SS_DTN_QUOTA", DEFAULT_QUOTA_KB, 1, 4_000_000, "KiB", "DTN: the bundle store's quota; a bundle beyond it is refused with a report"),
+    iparam("SS_DTN_ROUTING", 0, 0, len(MODES) - 1, "", "DTN: routing inside the swarm, 0 epidemic, 1 spray-and-wait"),
+]
 
 
 def node_name(radio_node: int) -> str | None:
@@ -47,15 +67,19 @@ class RadioConvergence:
     def dtn_time(self, now_usec: int) -> int:
         return self.epoch_ms + now_usec // 1000
 
+    def close(self) -> None:
+        self.agent.store.close()
+
     def step(self, now_usec: int) -> None:
         """Hand the agent what the radio brought, and on its tick its contacts and time."""
         self._now_usec = now_usec
         now_ms = self.dtn_time(now_usec)
-        frames, self.mesh.bundle_frames = self.mesh.bundle_frames, []
-        for src, frame in frames:
-            name = node_name(src)
-            if name is not None:
-                self.agent.on_frame(name, frame, now_ms)
+        if self.mesh.bundle_frames:
+            frames, self.mesh.bundle_frames = self.mesh.bundle_frames, []
+            for src, frame in frames:
+                name = node_name(src)
+                if name is not None:
+                    self.agent.on_frame(name, frame, now_ms)
         if now_usec < self._next_tick:
             return
         self._next_tick = now_usec + TICK_US
@@ -64,3 +88,31 @@ class RadioConvergence:
             self.agent.contact_lost(lost)
         self.agent.contacts = heard
         self.agent.tick(now_ms)
+
+
+def open_node(name: str, mesh: MeshNode, run_dir: Path | None, quota_bytes: int, mode: int = 0) -> RadioConvergence:
+    """A node's agent on its radio, its store `dtn/<name>.sqlite` in the run folder (in memory
+    without one), routing by `mode` (an SS_DTN_ROUTING value)."""
+    path: Path | str = ":memory:"
+    if run_dir is not None:
+        (run_dir / "dtn").mkdir(parents=True, exist_ok=True)
+        path = run_dir / "dtn" / f"{name}.sqlite"
+    store = BundleStore(path, quota_bytes)
+    agent = Agent(name, store, lambda peer, frame: None, _delivered(name), mode=MODES[mode])
+    return RadioConvergence(agent, mesh, MISSION_EPOCH_MS)
+
+
+def _delivered(name: str):
+    def deliver(bundle: Bundle) -> None:  # services of their own come with their uses
+        log.info("%s: delivered %s from %s (%d bytes)", name, bundle.primary.destination, bundle.primary.source,
+                 len(bundle.payload))
+    return deliver
+
+
+def status_message(m, cl: RadioConvergence, now_usec: int) -> MAVLinkMessage:
+    """SS_DTN_STATUS: the agent's store and counters (`m` the sender's MAVLink object)."""
+    agent = cl.agent
+    stats, c = agent.store.stats(), agent.counters
+    counts = (stats.bundles, stats.bytes, stats.quota, c.created, c.delivered, c.forwarded, c.expired, c.refused,
+              c.malformed)
+    return m.ss_dtn_status_encode(now_usec, *(min(v, UINT32_MAX) for v in counts), min(len(agent.contacts), 255))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from fsw.core.cli_args import add_common, keys_from
 from fsw.core.runtime import run_node, setup_logging, yield_to_simulator
@@ -25,7 +26,8 @@ def main(argv: list[str] | None = None) -> int:
     from fsw.homebase.node import HomebaseNode
 
     async def node(transport, stop):
-        return await HomebaseNode(transport, keys, args.cobots, args.port_offset).run(stop)
+        run_dir = Path(args.run_dir) if args.run_dir else None
+        return await HomebaseNode(transport, keys, args.cobots, args.port_offset, run_dir).run(stop)
 
     return run_node(node, args.router)
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+from pathlib import Path
 
 from fsw.core.clock import SimClock
 from fsw.core.faults import encode_table
@@ -19,6 +20,7 @@ from fsw.core.mavlink import RESULT_UNSUPPORTED, Codec, DatagramParser, MAVLinkM
 from fsw.core.node_status import encode_status
 from fsw.core.radio_port import Air, RadioPort
 from fsw.core.transport import Transport
+from fsw.dtn.radio_cl import DEFAULT_QUOTA_KB, open_node, status_message
 from fsw.homebase.gateway import Gateway
 
 log = logging.getLogger("homebase")
@@ -30,7 +32,8 @@ FAULTS_US = 1_000_000  # the fault table is republished this often
 
 
 class HomebaseNode:
-    def __init__(self, transport: Transport, keys: Keys, instances: int, port_offset: int = 0):
+    def __init__(self, transport: Transport, keys: Keys, instances: int, port_offset: int = 0,
+                 run_dir: Path | None = None):
         self.transport = transport
         self.keys = keys
         self.codec = Codec(HOMEBASE_SYSID, HOMEBASE_COMPID)
@@ -39,6 +42,7 @@ class HomebaseNode:
         self.gateway = Gateway(self._to_swarm, self._on_local, port_offset=port_offset)
         self.air = Air(HOMEBASE_NODE)
         self.radio = RadioPort(HOMEBASE_NODE, HOMEBASE_SYSID, HOMEBASE_SYSID, self.air)
+        self.dtn = open_node(HOMEBASE_NODE, self.radio.mesh, run_dir, DEFAULT_QUOTA_KB * 1024)
         self.time_usec = 0
         self.radio_queue_full = 0
         self._next_heartbeat = 0
@@ -91,6 +95,7 @@ class HomebaseNode:
         self.time_usec = usec
         for delivered in self.radio.poll(self.time_usec):
             self._on_radio(delivered)
+        self.dtn.step(self.time_usec)
         self.air.flush()
         self._keep_faults()
         if self.time_usec >= self._next_heartbeat:
@@ -101,7 +106,8 @@ class HomebaseNode:
             self._next_status = self.time_usec + STATUS_US
             dropped = self.gateway.dropped + self.clock.dropped + self.radio_parser.dropped + self.air.dropped
             self.status.put(encode_status(self.codec, self.time_usec, mav.SS_NODE_KIND_HOMEBASE, dropped=dropped)
-                            + self.radio.stats_frames(self.codec))
+                            + self.radio.stats_frames(self.codec)
+                            + self.codec.encode(status_message(self.codec.mav, self.dtn, self.time_usec)))
 
     async def run(self, stop: asyncio.Event) -> int:
         t = self.transport
@@ -120,4 +126,5 @@ class HomebaseNode:
             await stop.wait()
         finally:
             self.gateway.close()
+            self.dtn.close()
         return 0

@@ -125,3 +125,14 @@ def test_status_frames_name_their_cobot(host):
     ((cobot, frames),) = host.after_step()
     status = [m for m in DatagramParser().parse(frames) if m.get_msgId() == mav.MAVLINK_MSG_ID_SS_NODE_STATUS]
     assert cobot.sysid == 2 and status[0].sysid == 2
+
+
+def test_each_hosted_cobot_runs_a_bundle_agent_on_its_radio_with_its_own_store(host, tmp_path):
+    one, two = host.cobots[1], host.cobots[2]
+    assert one.dtn.agent.store is not two.dtn.agent.store and one.dtn.mesh is one.radio.mesh
+    assert (tmp_path / "dtn" / "cobot-1.sqlite").exists() and (tmp_path / "dtn" / "cobot-2.sqlite").exists()
+    assert one.dtn.agent.store.quota == one.fsw.p["SS_DTN_QUOTA"] * 1024
+    host.step(batch([1, 2, 3], 0))
+    status = one.endpoint.telemetry.builders[mav.MAVLINK_MSG_ID_SS_DTN_STATUS]()
+    assert (status.stored, status.quota, status.malformed) == (0, one.dtn.agent.store.quota, 0)
+    assert mav.MAVLINK_MSG_ID_SS_DTN_STATUS in one.endpoint.telemetry.intervals  # streamed to ground control

@@ -6456,6 +6456,7 @@ MAVLINK_MSG_ID_SS_LINK_STATS = 53003
 MAVLINK_MSG_ID_SS_DOCK_STATUS = 53004
 MAVLINK_MSG_ID_SS_DOCK_SENSE = 53005
 MAVLINK_MSG_ID_SS_PAIR_SETPOINT = 53006
+MAVLINK_MSG_ID_SS_DTN_STATUS = 53007
 MAVLINK_MSG_ID_SYS_STATUS = 1
 MAVLINK_MSG_ID_SYSTEM_TIME = 2
 MAVLINK_MSG_ID_PING = 4
@@ -7006,6 +7007,55 @@ class MAVLink_ss_pair_setpoint_message(MAVLink_message):
 # Define name on the class for backwards compatibility (it is now msgname).
 # Done with setattr to hide the class variable from mypy.
 setattr(MAVLink_ss_pair_setpoint_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_dtn_status_message(MAVLink_message):
+    """
+    A node's DTN bundle agent (fsw/dtn): its store and what it has
+    done since it started.
+    """
+
+    id = MAVLINK_MSG_ID_SS_DTN_STATUS
+    msgname = "SS_DTN_STATUS"
+    fieldnames = ["time_usec", "stored", "stored_bytes", "quota", "created", "delivered", "forwarded", "expired", "refused", "malformed", "contacts"]
+    ordered_fieldnames = ["time_usec", "stored", "stored_bytes", "quota", "created", "delivered", "forwarded", "expired", "refused", "malformed", "contacts"]
+    fieldtypes = ["uint64_t", "uint32_t", "uint32_t", "uint32_t", "uint32_t", "uint32_t", "uint32_t", "uint32_t", "uint32_t", "uint32_t", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "stored_bytes": "bytes", "quota": "bytes"}
+    native_format = bytearray(b"<QIIIIIIIIIB")
+    orders = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+    lengths = [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
+    crc_extra = 7
+    unpacker = struct.Struct("<QIIIIIIIIIB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, stored: int, stored_bytes: int, quota: int, created: int, delivered: int, forwarded: int, expired: int, refused: int, malformed: int, contacts: int):
+        MAVLink_message.__init__(self, MAVLink_ss_dtn_status_message.id, MAVLink_ss_dtn_status_message.msgname)
+        self._fieldnames = MAVLink_ss_dtn_status_message.fieldnames
+        self._instance_field = MAVLink_ss_dtn_status_message.instance_field
+        self._instance_offset = MAVLink_ss_dtn_status_message.instance_offset
+        self.time_usec = time_usec
+        self.stored = stored
+        self.stored_bytes = stored_bytes
+        self.quota = quota
+        self.created = created
+        self.delivered = delivered
+        self.forwarded = forwarded
+        self.expired = expired
+        self.refused = refused
+        self.malformed = malformed
+        self.contacts = contacts
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.stored, self.stored_bytes, self.quota, self.created, self.delivered, self.forwarded, self.expired, self.refused, self.malformed, self.contacts), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_dtn_status_message, "name", mavlink_msg_deprecated_name_property())
 
 
 class MAVLink_sys_status_message(MAVLink_message):
@@ -17088,6 +17138,7 @@ mavlink_map: Dict[int, Type[MAVLink_message]] = {
     MAVLINK_MSG_ID_SS_DOCK_STATUS: MAVLink_ss_dock_status_message,
     MAVLINK_MSG_ID_SS_DOCK_SENSE: MAVLink_ss_dock_sense_message,
     MAVLINK_MSG_ID_SS_PAIR_SETPOINT: MAVLink_ss_pair_setpoint_message,
+    MAVLINK_MSG_ID_SS_DTN_STATUS: MAVLink_ss_dtn_status_message,
     MAVLINK_MSG_ID_SYS_STATUS: MAVLink_sys_status_message,
     MAVLINK_MSG_ID_SYSTEM_TIME: MAVLink_system_time_message,
     MAVLINK_MSG_ID_PING: MAVLink_ping_message,
@@ -17967,6 +18018,46 @@ class MAVLink(object):
 
         """
         self.send(self.ss_pair_setpoint_encode(time_boot_ms, mode, q, thrust, roll_rate, yaw_rate, trim), force_mavlink1=force_mavlink1)
+
+    def ss_dtn_status_encode(self, time_usec: int, stored: int, stored_bytes: int, quota: int, created: int, delivered: int, forwarded: int, expired: int, refused: int, malformed: int, contacts: int) -> MAVLink_ss_dtn_status_message:
+        """
+        A node's DTN bundle agent (fsw/dtn): its store and what it has done
+        since it started.
+
+        time_usec                 : Simulation time. [us] (type:uint64_t)
+        stored                    : Bundles in the store. (type:uint32_t)
+        stored_bytes              : Bytes in the store. [bytes] (type:uint32_t)
+        quota                     : The store's quota. [bytes] (type:uint32_t)
+        created                   : Bundles this node created. (type:uint32_t)
+        delivered                 : Bundles delivered to this node's services. (type:uint32_t)
+        forwarded                 : Bundles handed over to a next hop (acknowledged). (type:uint32_t)
+        expired                   : Bundles deleted when their lifetime ran out. (type:uint32_t)
+        refused                   : Bundles refused: the quota was full. (type:uint32_t)
+        malformed                 : Frames and bundles that did not decode (dropped). (type:uint32_t)
+        contacts                  : Nodes the radio reaches directly now. (type:uint8_t)
+
+        """
+        return MAVLink_ss_dtn_status_message(time_usec, stored, stored_bytes, quota, created, delivered, forwarded, expired, refused, malformed, contacts)
+
+    def ss_dtn_status_send(self, time_usec: int, stored: int, stored_bytes: int, quota: int, created: int, delivered: int, forwarded: int, expired: int, refused: int, malformed: int, contacts: int, force_mavlink1: bool = False) -> None:
+        """
+        A node's DTN bundle agent (fsw/dtn): its store and what it has done
+        since it started.
+
+        time_usec                 : Simulation time. [us] (type:uint64_t)
+        stored                    : Bundles in the store. (type:uint32_t)
+        stored_bytes              : Bytes in the store. [bytes] (type:uint32_t)
+        quota                     : The store's quota. [bytes] (type:uint32_t)
+        created                   : Bundles this node created. (type:uint32_t)
+        delivered                 : Bundles delivered to this node's services. (type:uint32_t)
+        forwarded                 : Bundles handed over to a next hop (acknowledged). (type:uint32_t)
+        expired                   : Bundles deleted when their lifetime ran out. (type:uint32_t)
+        refused                   : Bundles refused: the quota was full. (type:uint32_t)
+        malformed                 : Frames and bundles that did not decode (dropped). (type:uint32_t)
+        contacts                  : Nodes the radio reaches directly now. (type:uint8_t)
+
+        """
+        self.send(self.ss_dtn_status_encode(time_usec, stored, stored_bytes, quota, created, delivered, forwarded, expired, refused, malformed, contacts), force_mavlink1=force_mavlink1)
 
     def sys_status_encode(self, onboard_control_sensors_present: int, onboard_control_sensors_enabled: int, onboard_control_sensors_health: int, load: int, voltage_battery: int, current_battery: int, battery_remaining: int, drop_rate_comm: int, errors_comm: int, errors_count1: int, errors_count2: int, errors_count3: int, errors_count4: int, onboard_control_sensors_present_extended: int = 0, onboard_control_sensors_enabled_extended: int = 0, onboard_control_sensors_health_extended: int = 0) -> MAVLink_sys_status_message:
         """

@@ -180,5 +180,19 @@
       <field type="float" name="yaw_rate" units="rad/s">ROLL: turn rate about the vertical (down positive).</field>
       <field type="float[2]" name="trim">ROLL: the top's integrator terms (normalized torque about the axis, and turning): the base adds its own proportional terms on its own gyro, so the two never wind up against each other.</field>
     </message>
+    <message id="53007" name="SS_DTN_STATUS">
+      <description>A node's DTN bundle agent (fsw/dtn): its store and what it has done since it started.</description>
+      <field type="uint64_t" name="time_usec" units="us">Simulation time.</field>
+      <field type="uint32_t" name="stored">Bundles in the store.</field>
+      <field type="uint32_t" name="stored_bytes" units="bytes">Bytes in the store.</field>
+      <field type="uint32_t" name="quota" units="bytes">The store's quota.</field>
+      <field type="uint32_t" name="created">Bundles this node created.</field>
+      <field type="uint32_t" name="delivered">Bundles delivered to this node's services.</field>
+      <field type="uint32_t" name="forwarded">Bundles handed over to a next hop (acknowledged).</field>
+      <field type="uint32_t" name="expired">Bundles deleted when their lifetime ran out.</field>
+      <field type="uint32_t" name="refused">Bundles refused: the quota was full.</field>
+      <field type="uint32_t" name="malformed">Frames and bundles that did not decode (dropped).</field>
+      <field type="uint8_t" name="contacts">Nodes the radio reaches directly now.</field>
+    </message>
   </messages>
 </mavlink>
