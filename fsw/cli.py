@@ -12,6 +12,7 @@ from pathlib import Path
 from fsw.core.cli_args import keys_from, name_value, non_negative_float, positive_float, sysid
 from fsw.core.keys import DEFAULT_SWARM, MAX_COBOT_ID
 from fsw.core.transport import DEFAULT_ENDPOINT
+from ground.dtn import add_parser as add_dtn_parser, run as run_dtn
 from ground.fault import add_parser as add_fault_parser, run as run_fault
 from fsw.launcher import COBOTS_PER_HOST_MIN
 
@@ -81,6 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     energy.add_argument("--out", metavar="DIR", type=_out_folder, default=None,
                         help="folder for the PNGs and energy.md (default: docs/energy/ and docs/energy.md)")
     add_fault_parser(sub)
+    add_dtn_parser(sub)
     return parser
 
 
@@ -93,6 +95,8 @@ def main(argv: list[str] | None = None) -> int:
         return _demo(parser, args)
     if args.command == "fault":
         return run_fault(args)
+    if args.command == "dtn":
+        return run_dtn(args)
     if args.command == "energy":
         return _energy(args)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s launcher %(levelname)s %(message)s")

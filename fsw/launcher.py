@@ -90,6 +90,7 @@ class NodeView:
     dropped: int = 0
     vanished_at: float | None = None  # wall time its presence token vanished, until reported
     links: dict[int, object] = field(default_factory=dict)  # peer -> latest SS_LINK_STATS
+    dtn: object | None = None  # latest SS_DTN_STATUS
     _last: tuple[float, int] | None = field(default=None, repr=False)
 
     def radio(self) -> str:
@@ -104,6 +105,13 @@ class NodeView:
         tx = max(m.tx_rate for m in self.links.values())
         share = 100 * lost / (delivered + lost) if delivered + lost else 0.0
         return f"{len(self.links)} peers {share:3.0f}% lost {tx / 1000:5.1f} kB/s q{queued}"
+
+    def bundles(self) -> str:
+        """The node's DTN store in a few characters: bundles held and their size."""
+        d = self.dtn
+        if d is None:
+            return "-"
+        return f"{d.stored} {d.stored_bytes / 1e6:.1f}MB"
 
     def update(self, msg, wall: float) -> None:
         if self._last is not None and wall > self._last[0]:
@@ -182,6 +190,8 @@ class Launcher:
                 view.update(msg, time.monotonic())
             elif msg.get_msgId() == mav.MAVLINK_MSG_ID_SS_LINK_STATS:
                 links[msg.peer] = msg
+            elif msg.get_msgId() == mav.MAVLINK_MSG_ID_SS_DTN_STATUS:
+                view.dtn = msg
         view.links = links
 
     def _on_faults(self, key: str, payload: bytes) -> None:
@@ -322,7 +332,7 @@ class Launcher:
 
     # --- status table ----------------------------------------------------------------------------
     def rows(self) -> list[str]:
-        lines = [f"{'process':<11} {'alive':<5} {'sim time':>9} {'RTF':>5}  {'armed':<5} {'mode':<8} {'alt m':>6} {'batt':>5} {'drop':>5}  radio"]
+        lines = [f"{'process':<11} {'alive':<5} {'sim time':>9} {'RTF':>5}  {'armed':<5} {'mode':<8} {'alt m':>6} {'batt':>5} {'drop':>5} {'bundles':>10}  radio"]
         for name, v in self.views.items():
             sysid = sysid_of_cobot_node(name)
             child = self._process_of.get(name)  # None: a Cobot joined from another machine
@@ -339,8 +349,8 @@ class Launcher:
                 extra = f"{'':<5} {'lockstep':<8} {v.members:>6} {'':>5}"
             else:
                 extra = f"{'':<5} {'':<8} {'':>6} {'':>5}"
-            radio = v.radio() if name != SIM_NODE else ""
-            lines.append(f"{name:<11} {alive:<5} {sim} {rtf}  {extra} {v.dropped:>5}  {radio}".rstrip())
+            radio, bundles = (v.radio(), v.bundles()) if name != SIM_NODE else ("", "")
+            lines.append(f"{name:<11} {alive:<5} {sim} {rtf}  {extra} {v.dropped:>5} {bundles:>10}  {radio}".rstrip())
         lines.append("link faults: " + ("; ".join(self.faults) if self.faults else "none"))
         return lines
 

@@ -193,4 +193,5 @@ class CobotNode:
         dropped = self.bad_steps + self.radio_parser.dropped + self.errors
         return encode_status(self.endpoint.codec, now, mav.SS_NODE_KIND_COBOT, armed=bus.vehicle_status.latest.armed,
                              custom_mode=self.endpoint.custom_mode(), altitude=alt, battery=battery,
-                             dropped=dropped) + self.radio.stats_frames(self.endpoint.codec)
+                             dropped=dropped) + self.radio.stats_frames(self.endpoint.codec) + self.endpoint.codec.encode(
+                                 status_message(self.endpoint.codec.mav, self.dtn, now))
