@@ -90,6 +90,10 @@ class Agent:
     retransmit_ms: int = 2000
     summary_every_ms: int = 5000
     max_in_flight: int = 8  # bundles sent to one contact and not yet acknowledged
+    # a contact's round trip beyond the radio's (Earth: twice the light time), waited for on top
+    # of retransmit_ms before a bundle is sent to it again
+    round_trip_ms: dict[str, int] = field(default_factory=dict)
+    window: dict[str, int] = field(default_factory=dict)  # a contact's own max_in_flight (a long link's is its bandwidth x delay)
     counters: Counters = field(default_factory=Counters)
     contacts: set[str] = field(default_factory=set)
     _in_flight: dict[tuple[str, str], InFlight] = field(default_factory=dict)
@@ -224,11 +228,12 @@ class Agent:
             self._send_to(peer, now_ms)
 
     def _send_to(self, peer: str, now_ms: int) -> None:
+        patience = self.retransmit_ms + self.round_trip_ms.get(peer, 0)
         refused = self._refused_by.get(peer)
-        if refused is not None and now_ms - refused < self.retransmit_ms:
+        if refused is not None and now_ms - refused < patience:
             return
-        waiting = [k for (p, k), f in self._in_flight.items() if p == peer and now_ms - f.sent_ms < self.retransmit_ms]
-        room = self.max_in_flight - len(waiting)
+        waiting = [k for (p, k), f in self._in_flight.items() if p == peer and now_ms - f.sent_ms < patience]
+        room = self.window.get(peer, self.max_in_flight) - len(waiting)
         for h in handovers(self.mode, self.store.held(), peer, self._peer_has.get(peer, frozenset())):
             if room <= 0:
                 return

@@ -62,6 +62,10 @@ class ContactPlan:
         return cls(tuple(Pass(first_ms + k * period_ms, first_ms + k * period_ms + duration_ms, rate_bps)
                          for k in range(count)), light_time_ms(distance_m))
 
+    def shifted(self, by_ms: int) -> ContactPlan:
+        """The same passes `by_ms` later (earlier when negative): the far end's view of them."""
+        return ContactPlan(tuple(Pass(p.start_ms + by_ms, p.end_ms + by_ms, p.rate_bps) for p in self.passes), self.light_ms)
+
     def open_at(self, now_ms: int) -> Pass | None:
         return next((p for p in self.passes if p.start_ms <= now_ms < p.end_ms), None)
 

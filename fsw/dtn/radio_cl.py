@@ -55,6 +55,7 @@ class RadioConvergence:
         self.unroutable = 0  # frames for a node that is not on the radio (Earth is not)
         self._now_usec = 0
         self._next_tick = 0
+        self._heard: set[str] = set()  # the contacts the radio gave the agent
         agent.send = self._send
 
     def _send(self, peer: str, frame: bytes) -> None:
@@ -84,9 +85,10 @@ class RadioConvergence:
             return
         self._next_tick = now_usec + TICK_US
         heard = {name for name in map(node_name, self.mesh.contacts()) if name is not None}
-        for lost in self.agent.contacts - heard:
+        for lost in self._heard - heard:
             self.agent.contact_lost(lost)
-        self.agent.contacts = heard
+        self.agent.contacts = (self.agent.contacts - self._heard) | heard  # other links' contacts stay
+        self._heard = heard
         self.agent.tick(now_ms)
 
 
