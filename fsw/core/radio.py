@@ -948,8 +948,8 @@ class MeshNode:
                                                     self.max_hops, frames)), now)
 
     def send_bundle_frame(self, frame: bytes, neighbour: int, now: int) -> bool:
-        """A DTN frame to a neighbour, one hop and never relayed (the DTN agents are the hops), at
-        the lowest priority; False if its queue dropped it."""
+        """A DTN frame to a neighbour (BROADCAST: to every node that hears it), one hop and never
+        relayed (the DTN agents are the hops), at the lowest priority; False if its queue dropped it."""
         return self.tx.enqueue(encode_packet(Packet(BUNDLES, self.node, neighbour, self.node, neighbour,
                                                     self._next_seq(BUNDLES), 0, frame)), now, bulk=True)
 
@@ -1036,14 +1036,14 @@ class MeshNode:
         if p.kind == BEACON:
             self._on_beacon(p, now)
             return None
+        if p.kind == BUNDLES:  # one hop: for this node, or for every node that hears it; never relayed
+            if p.next_hop in (self.node, BROADCAST) and p.dst in (self.node, BROADCAST):
+                self.bundle_frames.append((p.src, p.payload))
+            return None
         if p.next_hop == BROADCAST:
             return self._on_flood(p, now)
         if p.next_hop != self.node:
             return None  # unicast for another relay, overheard (the swarm's air does not bring these)
-        if p.kind == BUNDLES:
-            if p.dst == self.node:
-                self.bundle_frames.append((p.src, p.payload))
-            return None
         if p.dst == self.node:
             return p.payload
         if p.ttl == 0:

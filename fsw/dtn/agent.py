@@ -6,7 +6,8 @@ The convergence layer between two swarm nodes carries `frame`s (a CBOR array):
 - [ACK, key]: the receiver has committed the bundle to its store (or delivered it, or had it):
   only now does the sender count it as handed over;
 - [REFUSE, key, reason]: the receiver cannot take it (its quota is full); the sender keeps it;
-- [SUMMARY, digests]: what the sender holds or has handled (routing.py).
+- [SUMMARY, digests]: what the sender holds or has handled (routing.py), one frame to every
+  contact at once (EVERY_CONTACT) every `summary_every_ms`.
 
 Received, a bundle is checked as RFC 9171 5.6 asks (its CRCs by decoding, unknown blocks by
 their flags, its lifetime and hop limit), then delivered here if it is for this node, otherwise
@@ -33,6 +34,7 @@ from fsw.dtn.routing import EPIDEMIC, SPRAY, SPRAY_COPIES, copies_left, decode_s
 from fsw.dtn.store import BundleStore, Held, QuotaFull, bundle_key
 
 BUNDLE, ACK, REFUSE, SUMMARY = 1, 2, 3, 4
+EVERY_CONTACT = "*"  # as the peer of a send: one frame that every contact hears (a radio broadcast)
 REPORT_LIFETIME_MS = 24 * 3600 * 1000
 
 
@@ -99,7 +101,7 @@ class Agent:
     _in_flight: dict[tuple[str, str], InFlight] = field(default_factory=dict)
     _peer_has: dict[str, frozenset[bytes]] = field(default_factory=dict)
     _refused_by: dict[str, int] = field(default_factory=dict)  # contact -> when its quota refused
-    _next_summary: dict[str, int] = field(default_factory=dict)
+    _next_summary: int = 0
     _sequence: int = 0
     _last_created: int = -1
 
@@ -221,10 +223,10 @@ class Agent:
             self._report(decode_bundle(self.store.data(held.key)), Status.DELETED, ReasonCode.LIFETIME_EXPIRED, now_ms)
             self.store.release(held.key)
         self.store.forget(now_ms)
+        if self.contacts and now_ms >= self._next_summary:
+            self._next_summary = now_ms + self.summary_every_ms
+            self.send(EVERY_CONTACT, encode_frame(SUMMARY, encode_summary(self.store.known())))
         for peer in sorted(self.contacts):
-            if now_ms >= self._next_summary.get(peer, 0):
-                self._next_summary[peer] = now_ms + self.summary_every_ms
-                self.send(peer, encode_frame(SUMMARY, encode_summary(self.store.known())))
             self._send_to(peer, now_ms)
 
     def _send_to(self, peer: str, now_ms: int) -> None:

@@ -16,8 +16,8 @@ from pathlib import Path
 from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, cobot_node, is_cobot, sysid_of_cobot_node
 from fsw.core.mavlink import MAVLinkMessage
 from fsw.core.params import ParamSpec, iparam
-from fsw.core.radio import MeshNode
-from fsw.dtn.agent import Agent
+from fsw.core.radio import BROADCAST, MeshNode
+from fsw.dtn.agent import EVERY_CONTACT, Agent
 from fsw.dtn.bundle import Bundle
 from fsw.dtn.routing import MODES
 from fsw.dtn.store import BundleStore
@@ -59,7 +59,7 @@ class RadioConvergence:
         agent.send = self._send
 
     def _send(self, peer: str, frame: bytes) -> None:
-        node = radio_node(peer)
+        node = BROADCAST if peer == EVERY_CONTACT else radio_node(peer)
         if node is None:
             self.unroutable += 1
         else:

@@ -971,3 +971,12 @@ def test_mavlink_goes_before_bundles_on_a_busy_radio():
     for _ in range(100):  # bundles fill their own queue, never MAVLink's
         tx.enqueue(b"b" * 1000, 0, bulk=True)
     assert tx.enqueue(b"d" * 1000, 0) and not tx.enqueue(b"b" * 1000, 0, bulk=True)
+
+
+def test_a_bundle_frame_for_every_node_reaches_each_neighbour_once_and_goes_no_further():
+    air = Air([HB, 1, 2, 3, 4], CHAIN)
+    air.run(4.0)
+    assert air.nodes[2].send_bundle_frame(b"summary", BROADCAST, air.now)
+    air.run(0.5)
+    assert [n for n in air.nodes if air.nodes[n].bundle_frames] == [1, 3]
+    assert air.nodes[1].bundle_frames == [(2, b"summary")] == air.nodes[3].bundle_frames

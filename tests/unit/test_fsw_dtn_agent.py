@@ -8,7 +8,7 @@ import random
 import pytest
 
 from fsw.dtn import cbor
-from fsw.dtn.agent import ACK, BUNDLE, Agent, decode_frame, encode_frame
+from fsw.dtn.agent import ACK, BUNDLE, EVERY_CONTACT, Agent, decode_frame, encode_frame
 from fsw.dtn.bundle import (
     BlockFlag, BundleFlag, CanonicalBlock, CreationTimestamp, ReasonCode, Status, decode_bundle, decode_status_report,
     encode_bundle, endpoint, forwarded, make_bundle,
@@ -53,8 +53,9 @@ class Net:
                 agent.tick(self.now)
             queue, self.queue = self.queue, []
             for src, dst, frame in queue:
-                if frozenset((src, dst)) in self.links and self.rng.random() >= self.loss:
-                    self.agents[dst].on_frame(src, frame, self.now)
+                for to in ([n for n in self.agents if frozenset((src, n)) in self.links] if dst == EVERY_CONTACT else [dst]):
+                    if frozenset((src, to)) in self.links and self.rng.random() >= self.loss:
+                        self.agents[to].on_frame(src, frame, self.now)
             self.now += STEP_MS
 
     def payloads(self, name):
