@@ -226,23 +226,25 @@ class Agent:
         if self.contacts and now_ms >= self._next_summary:
             self._next_summary = now_ms + self.summary_every_ms
             self.send(EVERY_CONTACT, encode_frame(SUMMARY, encode_summary(self.store.known())))
-        for peer in sorted(self.contacts):
-            self._send_to(peer, now_ms)
+        if self.contacts:
+            held = {h.key: h for h in self.store.held()}  # read once a tick, for every contact
+            for peer in sorted(self.contacts):
+                self._send_to(peer, now_ms, held)
 
-    def _send_to(self, peer: str, now_ms: int) -> None:
+    def _send_to(self, peer: str, now_ms: int, held: dict[str, Held]) -> None:
         patience = self.retransmit_ms + self.round_trip_ms.get(peer, 0)
         refused = self._refused_by.get(peer)
         if refused is not None and now_ms - refused < patience:
             return
-        waiting = [k for (p, k), f in self._in_flight.items() if p == peer and now_ms - f.sent_ms < patience]
+        waiting = {k for (p, k), f in self._in_flight.items() if p == peer and now_ms - f.sent_ms < patience}
         room = self.window.get(peer, self.max_in_flight) - len(waiting)
-        for h in handovers(self.mode, self.store.held(), peer, self._peer_has.get(peer, frozenset())):
+        for h in handovers(self.mode, held.values(), peer, self._peer_has.get(peer, frozenset())):
             if room <= 0:
                 return
             if h.key in waiting:
                 continue
             bundle = decode_bundle(self.store.data(h.key))
-            residence = max(0, now_ms - self.store.entry(h.key).received_ms)
+            residence = max(0, now_ms - held[h.key].received_ms)
             self.send(peer, encode_frame(BUNDLE, encode_bundle(forwarded(bundle, self.node_id, residence)), h.copies))
             self._in_flight[(peer, h.key)] = InFlight(now_ms, h.copies)
             self.counters.sent += 1

@@ -75,6 +75,3 @@ class SpaceLink:
                 agent.contacts.discard(far_name)  # the pass closed: what is in flight is still on its way
             for frame in self.ways[near].step(now_ms):
                 self.ends[far_name].on_frame(near, frame, now_ms)
-
-    def queued(self, sender: str) -> int:
-        return len(self.ways[sender].queue)

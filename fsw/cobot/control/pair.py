@@ -61,7 +61,6 @@ class PairMixer:
         b = effectiveness(rotors)
         if abs(np.linalg.det(b)) < 1e-9:
             raise ValueError("rotor geometry gives a singular effectiveness matrix")
-        self.m = b
         inv = np.linalg.inv(b)
         self._columns = [[float(v) for v in inv[:, k]] for k in range(4)]
         self.opposite = opposite_rotors(rotors)
