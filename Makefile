@@ -44,6 +44,7 @@ bench: native
 	$(PY) -m bench.radio_mesh
 	$(PY) -m bench.energy_closed_loop
 	$(PY) -m bench.dtn_store
+	$(PY) -m bench.dtn_links
 
 # Regenerate the committed MAVLink dialect module from its XML (tests check they agree).
 dialect: $(STAMP)

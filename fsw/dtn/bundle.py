@@ -33,11 +33,10 @@ from typing import Iterable, NamedTuple
 
 import fastcrc  # C CRCs: CRC-32C in pure Python costs some 250 us a kilobyte
 
-from fsw.core.keys import HOMEBASE_NODE, MAX_COBOT_ID, cobot_node, is_cobot, sysid_of_cobot_node
+from fsw.core.keys import EARTH_NODE, HOMEBASE_NODE, MAX_COBOT_ID, cobot_node, is_cobot, sysid_of_cobot_node
 from fsw.dtn import cbor
 
 VERSION = 7
-EARTH_NODE = "earth"  # the Earth ground station's node name (the swarm's others: fsw.core.keys)
 
 _MAX_UINT = (1 << 64) - 1
 _SELF_DESCRIBED = b"\xd9\xd9\xf7"  # CBOR tag 55799, which RFC 9171's CDDL allows in front of a bundle
@@ -294,6 +293,15 @@ def endpoint(node: str, service: str = "") -> EID:
     return EID(f"dtn://{node}/{service}")
 
 
+def node_of(eid: EID | str) -> str:
+    """The node an EID names, whichever its scheme ("ipn:N" for ipn:N.S, "" for dtn:none): what
+    routing goes by, for a swarm node or any other."""
+    eid = eid if isinstance(eid, EID) else EID(eid)
+    if eid.is_null:
+        return ""
+    return eid.node if eid.scheme == "dtn" else f"ipn:{eid.node}"
+
+
 def parse_endpoint(eid: EID | str) -> tuple[str, str]:
     """Node and service of a swarm endpoint; any other EID is refused."""
     eid = eid if isinstance(eid, EID) else EID(eid)
@@ -493,7 +501,10 @@ def _validate(bundle: Bundle) -> None:
 
 
 def _next_number(blocks: Iterable[CanonicalBlock]) -> int:
-    return max((b.number for b in blocks), default=1) + 1
+    """A new block's number: one past the highest, or the lowest one free when that is past 64 bits."""
+    numbers = {b.number for b in blocks}
+    top = max(numbers, default=1) + 1
+    return top if top <= _MAX_UINT else min(set(range(2, len(numbers) + 3)) - numbers)
 
 
 def make_bundle(source: EID, destination: EID, payload: bytes, creation: CreationTimestamp, lifetime_ms: int, *,
@@ -589,7 +600,9 @@ class BlockVerdict:
 def unknown_block_verdict(bundle: Bundle, known: frozenset[int] = KNOWN_BLOCK_TYPES) -> BlockVerdict:
     """Each block of a type not in `known`, in order: its REPORT flag asks for a reception report,
     its DELETE flag deletes the bundle (no later block is looked at), or else its DISCARD flag
-    removes it; a block with none of them is kept and forwarded as it is."""
+    removes it; a block with none of them is kept and forwarded as it is. A bundle whose primary
+    block has no CRC is deleted if that removes every BPSec integrity block, since nothing would
+    protect its primary block then (4.3.1)."""
     report, discarded = False, []
     for block in bundle.blocks:
         if block.type in known:
@@ -599,7 +612,10 @@ def unknown_block_verdict(bundle: Bundle, known: frozenset[int] = KNOWN_BLOCK_TY
             return BlockVerdict(None, (), report, ReasonCode.BLOCK_UNSUPPORTED)
         if block.flags & BlockFlag.DISCARD_IF_UNPROCESSABLE:
             discarded.append(block.number)
-    kept = bundle if not discarded else replace(bundle, blocks=tuple(b for b in bundle.blocks if b.number not in discarded))
+    blocks = tuple(b for b in bundle.blocks if b.number not in discarded)
+    if bundle.primary.crc_type == CRCType.NONE and not any(b.type == _BPSEC_INTEGRITY for b in blocks):
+        return BlockVerdict(None, (), report, ReasonCode.BLOCK_UNSUPPORTED)
+    kept = bundle if not discarded else replace(bundle, blocks=blocks)
     reason = ReasonCode.BLOCK_UNSUPPORTED if report or discarded else ReasonCode.NO_INFO
     return BlockVerdict(kept, tuple(discarded), report, reason)
 
@@ -648,7 +664,8 @@ def forwarded(bundle: Bundle, node_id: EID | None, residence_ms: int) -> Bundle:
     blocks = []
     for block in bundle.blocks:
         if block.type == BlockType.BUNDLE_AGE:
-            block = replace(block, data=cbor.encode(_parse_bundle_age(block) + residence_ms))
+            age = min(_parse_bundle_age(block) + residence_ms, _MAX_UINT)  # past 64 bits is past any lifetime
+            block = replace(block, data=cbor.encode(age))
         elif block.type == BlockType.HOP_COUNT:
             hops = _parse_hop_count(block)
             block = replace(block, data=cbor.encode(HopCount(hops.limit, hops.count + 1)))

@@ -14,7 +14,7 @@ import hashlib
 from dataclasses import dataclass
 from typing import Iterable
 
-from fsw.dtn.bundle import parse_endpoint
+from fsw.dtn.bundle import node_of
 from fsw.dtn.store import Held
 
 EPIDEMIC, SPRAY = "epidemic", "spray"
@@ -45,7 +45,7 @@ class Handover:
 
 
 def destination_node(held: Held) -> str:
-    return parse_endpoint(held.destination)[0]
+    return node_of(held.destination)
 
 
 def handovers(mode: str, held: Iterable[Held], peer: str, peer_has: frozenset[bytes]) -> list[Handover]:

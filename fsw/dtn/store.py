@@ -134,6 +134,11 @@ class BundleStore:
                                 " ORDER BY received_ms, key")
         return [Held(*row) for row in rows]
 
+    def keys_from(self, prefix: str) -> list[str]:
+        """The keys of the stored bundles that start with `prefix` (the fragments of one bundle)."""
+        rows = self._db.execute("SELECT key FROM bundles WHERE substr(key, 1, ?) = ? ORDER BY key", (len(prefix), prefix))
+        return [row[0] for row in rows]
+
     def expired(self, now_ms: int) -> list[Held]:
         """The stored bundles whose lifetime has run out by `now_ms` (for the agent to delete and report)."""
         rows = self._db.execute("SELECT key, destination, size, received_ms, expires_ms, copies FROM bundles"

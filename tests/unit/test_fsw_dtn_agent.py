@@ -8,7 +8,7 @@ import random
 import pytest
 
 from fsw.dtn import cbor
-from fsw.dtn.agent import ACK, BUNDLE, EVERY_CONTACT, Agent, decode_frame, encode_frame
+from fsw.dtn.agent import ACK, BUNDLE, EVERY_CONTACT, MAX_RTO_MS, Agent, RetransmitTimer, decode_frame, encode_frame
 from fsw.dtn.bundle import (
     BlockFlag, BundleFlag, CanonicalBlock, CreationTimestamp, ReasonCode, Status, decode_bundle, decode_status_report,
     encode_bundle, endpoint, forwarded, make_bundle,
@@ -229,3 +229,107 @@ def test_a_node_restarted_on_its_store_forwards_what_it_held(tmp_path):
 def test_a_bad_routing_mode_is_refused():
     with pytest.raises(ValueError, match="routing mode"):
         Agent("cobot-1", BundleStore(":memory:", 100), lambda p, f: None, lambda b: None, mode="flood")
+
+
+def test_a_relay_does_not_send_a_bundle_back_to_the_contact_it_came_from():
+    net = chain()
+    submit(net, "cobot-1", "homebase", 10)
+    net.run(20)
+    assert net.agents["cobot-2"].counters.sent == 10  # to the homebase only, never back to cobot-1
+    assert net.agents["cobot-1"].counters.duplicates == 0
+
+
+def test_a_bundle_larger_than_a_contact_carries_crosses_in_fragments_and_is_delivered_whole_once():
+    net = chain()
+    for agent in net.agents.values():
+        agent.max_bundle_bytes = 1000
+    payload = bytes(range(256)) * 20  # 5 kB
+    net.agents["cobot-1"].submit("science", endpoint("homebase", "science"), payload, net.now, HOUR,
+                                 flags=BundleFlag.REPORT_DELIVERY)
+    net.run(20)
+    assert net.payloads("homebase") == [payload]
+    assert net.agents["cobot-1"].counters.fragmented == 1
+    # the fragments are released once the bundle is whole (what it holds is its report, an epidemic copy)
+    assert [h.destination for h in net.agents["homebase"].held()] == ["dtn://cobot-1/"]
+    (report,) = net.reports("cobot-1")
+    assert report.subject.fragment_offset is None  # the report names the whole bundle
+
+
+def test_fragments_held_for_a_node_survive_its_restart(tmp_path):
+    path = tmp_path / "homebase.sqlite"
+    net = chain()
+    for agent in net.agents.values():
+        agent.max_bundle_bytes = 1000
+    net.agents["homebase"] = net._agent("homebase", EPIDEMIC, BundleStore(path, 10_000_000))
+    net.agents["cobot-1"].submit("science", endpoint("homebase", "science"), bytes(5000), net.now, HOUR)
+    for _ in range(100):  # until some fragments are at the homebase, not all
+        net.run(0.1)
+        if net.agents["homebase"].held():
+            break
+    assert net.payloads("homebase") == []
+    net.agents["homebase"] = net._agent("homebase", EPIDEMIC, BundleStore(path, 10_000_000))  # killed, started again
+    net.run(20)
+    assert net.payloads("homebase") == [bytes(5000)]
+
+
+def test_a_bundle_that_must_not_be_fragmented_waits_for_a_contact_that_carries_it():
+    net = chain()
+    net.agents["cobot-1"].max_bundle_bytes = 1000
+    net.agents["cobot-1"].submit("science", endpoint("homebase", "science"), bytes(5000), net.now, HOUR,
+                                 flags=BundleFlag.MUST_NOT_FRAGMENT)
+    net.run(10)
+    assert net.payloads("homebase") == [] and len(net.agents["cobot-1"].held()) == 1
+    net.agents["cobot-1"].max_bundle_bytes = None
+    net.run(10)
+    assert net.payloads("homebase") == [bytes(5000)]
+
+
+def test_a_summary_larger_than_a_radio_frame_goes_in_several():
+    frames = []
+    agent = Agent("cobot-1", BundleStore(":memory:", 100_000_000), lambda peer, frame: frames.append(frame), lambda b: None)
+    for i in range(5000):
+        agent.store.remember(f"dtn://cobot-9/x {T0} {i}  ", T0 + HOUR)
+    agent.contacts.add("cobot-2")
+    agent.tick(T0)
+    summaries = [decode_frame(f) for f in frames]
+    assert [len(s[1]) // 8 for s in summaries] == [4096, 904]
+    other = Agent("cobot-2", BundleStore(":memory:", 1000), lambda peer, frame: None, lambda b: None)
+    for f in frames:
+        other.on_frame("cobot-1", f, T0)
+    assert len(other._peer_has["cobot-1"]) == 5000  # each adds to what cobot-1 is known to have
+
+
+def test_the_retransmission_time_out_follows_the_measured_round_trip_never_below_its_floor():
+    timer = RetransmitTimer(2000)
+    assert timer.rto_ms == 2000
+    timer.sample(100)
+    assert timer.rto_ms == 2000  # 100 + 4 x 50: the floor holds
+    for _ in range(20):
+        timer.sample(3000)
+    assert 3000 < timer.rto_ms < 5000  # a slow link: waited for, not sent copies
+    timer.sample(10**9)
+    assert timer.rto_ms == MAX_RTO_MS
+
+
+def test_a_bundle_queued_behind_others_is_timed_from_when_it_leaves():
+    frames = []
+    agent = Agent("cobot-1", BundleStore(":memory:", 1_000_000), lambda peer, frame: frames.append(frame), lambda b: None)
+    agent.contacts.add("cobot-2")
+    agent.submit("science", endpoint("homebase", "science"), b"x", T0, HOUR)
+    agent.send_delay_ms = 5000  # the radio's queue takes 5 s to drain
+    agent.tick(T0)
+    sent = agent.counters.sent
+    agent.tick(T0 + 3000)  # past retransmit_ms after it was handed over, before it left the queue
+    assert agent.counters.sent == sent
+    agent.tick(T0 + 7100)
+    assert agent.counters.sent == sent + 1
+
+
+def test_a_bundle_fragmented_for_one_contact_is_not_fragmented_again_for_the_next_in_the_same_tick():
+    net = Net(["cobot-1", "cobot-2", "cobot-3", "homebase"])
+    for a, b in (("cobot-1", "cobot-2"), ("cobot-1", "cobot-3"), ("cobot-2", "homebase")):
+        net.link(a, b)
+    net.agents["cobot-1"].max_bundle_bytes = 1000
+    net.agents["cobot-1"].submit("logs", endpoint("homebase", "logs"), bytes(5000), net.now, HOUR)
+    net.run(20)
+    assert net.payloads("homebase") == [bytes(5000)] and net.agents["cobot-1"].counters.fragmented == 1

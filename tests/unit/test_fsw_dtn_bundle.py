@@ -345,6 +345,17 @@ def test_blocks_are_judged_in_order_and_a_deletion_ends_the_judging():
     assert kept.discarded == (2, 4) and kept.report and [b.number for b in kept.bundle.blocks] == [3, 1]
 
 
+def test_discarding_the_integrity_block_that_stands_for_the_primary_crc_deletes_the_bundle():
+    primary = replace(science().primary, crc_type=CRCType.NONE)
+    bib = CanonicalBlock(11, 2, b"\x00", BlockFlag.DISCARD_IF_UNPROCESSABLE)
+    verdict = unknown_block_verdict(Bundle(primary, (bib, payload_block(b"x"))))  # it raised BundleError, found by the agent's fuzz test
+    assert (verdict.bundle, verdict.discarded, verdict.reason) == (None, (), ReasonCode.BLOCK_UNSUPPORTED)
+    another = CanonicalBlock(11, 3, b"\x01")
+    kept = unknown_block_verdict(Bundle(primary, (bib, another, payload_block(b"x"))))
+    assert kept.discarded == (2,) and [b.number for b in kept.bundle.blocks] == [3, 1]  # the other still protects it
+    assert unknown_block_verdict(Bundle(primary, (bib, payload_block(b"x"))), KNOWN_BLOCK_TYPES | {11}).discarded == ()
+
+
 def test_known_types_are_the_rfcs_and_the_caller_may_know_more():
     assert KNOWN_BLOCK_TYPES == {1, 6, 7, 10}
     bundle = science(extensions=[unknown_block(2, BlockFlag.DELETE_BUNDLE_IF_UNPROCESSABLE)])
@@ -398,6 +409,16 @@ def test_forwarding_names_this_node_ages_the_bundle_and_counts_the_hop():
     assert second.primary == bundle.primary and second.payload == bundle.payload
     anonymous_hop = forwarded(second, None, 0)
     assert anonymous_hop.previous_node is None and anonymous_hop.hop_count == HopCount(8, 3)
+
+
+def test_forwarding_keeps_every_block_encodable_at_the_64_bit_limits():
+    """Found by the agent's fuzz test: an age near 2**64 grew past what CBOR encodes, and a block
+    numbered 2**64 - 1 left no number above it for the Previous Node block."""
+    aged = forwarded(science(extensions=[bundle_age_block(2**64 - 10, 2)]), None, 1_000)
+    assert aged.age == 2**64 - 1  # past any lifetime all the same
+    top = forwarded(science(extensions=[unknown_block(2**64 - 1, 0), unknown_block(2, 0)]), endpoint("homebase"), 0)
+    assert [b.number for b in top.blocks] == [3, 2**64 - 1, 2, 1] and top.previous_node == endpoint("homebase")
+    assert decode_bundle(encode_bundle(aged)) == aged and decode_bundle(encode_bundle(top)) == top
 
 
 # --- fragmentation and reassembly (RFC 9171 5.8, 5.9) -----------------------------------------------------
