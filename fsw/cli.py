@@ -9,9 +9,12 @@ import os
 import sys
 from pathlib import Path
 
-from fsw.core.cli_args import keys_from, name_value, non_negative_float, positive_float, sysid
+from fsw.core.cli_args import east_north, keys_from, name_value, non_negative_float, positive_float, sysid
 from fsw.core.keys import DEFAULT_SWARM, MAX_COBOT_ID
 from fsw.core.transport import DEFAULT_ENDPOINT
+from fsw.dtn.radio_cl import MISSION_EPOCH_MS
+from fsw.dtn.space_link import add_space_link_args, plan_from, space_link_argv
+from fsw.earth.__main__ import DEFAULT_MTCP, add_earth_args, address as mtcp_address, run as run_earth
 from ground.dtn import add_parser as add_dtn_parser, run as run_dtn
 from ground.fault import add_parser as add_fault_parser, run as run_fault
 from fsw.launcher import COBOTS_PER_HOST_MIN
@@ -54,7 +57,14 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--first-sysid", type=sysid, default=1, metavar="K",
                         help="system id of the first Cobot; the others follow (default %(default)s)")
     launch.add_argument("--battery", type=name_value, action="append", default=[], metavar="SYSID=FRACTION", help="initial state of charge of one Cobot, 0..1 (repeatable)")
+    launch.add_argument("--spawn", type=name_value, action="append", default=[], metavar="SYSID=EAST,NORTH",
+                        help="where a Cobot starts, metres east and north of the Home-base (default: its row on the pad; repeatable)")
     launch.add_argument("--no-table", action="store_true", help="print plain status lines instead of redrawing a table")
+    launch.add_argument("--earth", action="store_true",
+                        help="start the Earth ground station too (`shapeshifter earth`): a DTN node across the light time")
+    launch.add_argument("--earth-mtcp", default=DEFAULT_MTCP, metavar="HOST:PORT|off",
+                        help="with --earth: where Earth listens for MTCP (default %(default)s)")
+    add_space_link_args(launch)
     hosting = launch.add_mutually_exclusive_group()
     hosting.add_argument("--hosts", type=_cobot_count(MAX_COBOT_ID), default=None, metavar="H",
                          help="spread the Cobots over H host processes (default: one per core, here "
@@ -81,6 +91,13 @@ def build_parser() -> argparse.ArgumentParser:
                                         "folder), or both into --out DIR.")
     energy.add_argument("--out", metavar="DIR", type=_out_folder, default=None,
                         help="folder for the PNGs and energy.md (default: docs/energy/ and docs/energy.md)")
+    earth = sub.add_parser("earth", help="run the Earth ground station of a running swarm (a DTN node)",
+                           description="The Earth ground station: a DTN bundle agent across the light time from the "
+                                       "Home-base on the declared contact plan (give the same link options as the swarm's "
+                                       "launch), archiving what it receives under RUN_DIR/earth and speaking MTCP for other "
+                                       "DTN daemons. `launch --earth` starts it with the swarm.")
+    add_earth_args(earth)
+    earth.set_defaults(earth_parser=earth)
     add_fault_parser(sub)
     add_dtn_parser(sub)
     return parser
@@ -99,6 +116,8 @@ def main(argv: list[str] | None = None) -> int:
         return run_dtn(args)
     if args.command == "energy":
         return _energy(args)
+    if args.command == "earth":
+        return run_earth(args.earth_parser, args)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s launcher %(levelname)s %(message)s")
     if args.command == "launch":
         from fsw.launcher import Launcher, default_run_dir
@@ -108,9 +127,11 @@ def main(argv: list[str] | None = None) -> int:
         run_dir = Path(args.run_dir) if args.run_dir else default_run_dir(keys.swarm)
         launcher = Launcher(cobots=args.cobots, speed=args.speed, duration=args.duration, run_dir=run_dir, keys=keys,
                             router=args.join or args.router or DEFAULT_ENDPOINT, batteries=[f"{k}={v}" for k, v in args.battery],
+                            spawns=[f"{k}={v}" for k, v in args.spawn],
                             table=sys.stdout.isatty() and not args.no_table, hosts=args.hosts,
                             process_per_cobot=args.process_per_cobot, first_sysid=args.first_sysid,
-                            join=args.join is not None)
+                            join=args.join is not None, space=space_link_argv(args),
+                            earth=["--mtcp", args.earth_mtcp] if args.earth else None)
         return asyncio.run(launcher.run())
     return 2
 
@@ -122,9 +143,17 @@ def _check_launch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
         parser.error(f"--first-sysid {args.first_sysid} with {args.cobots} cobots reaches system id {last}: at most {MAX_COBOT_ID}")
     if args.hosts is not None and args.hosts > args.cobots:
         parser.error(f"--hosts {args.hosts}: more hosts than the {args.cobots} cobots")
+    plan_from(parser, args, MISSION_EPOCH_MS)  # the link's options, checked before anything starts
+    if args.earth_mtcp != "off":
+        try:
+            mtcp_address(args.earth_mtcp)
+        except argparse.ArgumentTypeError as exc:
+            parser.error(f"--earth-mtcp: {exc}")
     if args.join is not None:
-        if args.router is not None or args.battery:
-            parser.error("--join runs Cobot hosts only: --router and --battery belong to the swarm being joined")
+        if args.earth:
+            parser.error("--join runs Cobot hosts only: --earth belongs to the swarm being joined")
+        if args.router is not None or args.battery or args.spawn:
+            parser.error("--join runs Cobot hosts only: --router, --battery and --spawn belong to the swarm being joined")
         if not args.join.startswith(("tcp/", "udp/", "tls/", "quic/")):
             parser.error(f"--join {args.join}: give a Zenoh endpoint such as tcp/192.0.2.1:7447")
     for key, value in args.battery:
@@ -136,6 +165,13 @@ def _check_launch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
             parser.error(f"--battery {key}={value}: {value!r} is not a number")
         if not 0.0 <= fraction <= 1.0:
             parser.error(f"--battery {key}={value}: fraction outside 0..1")
+    for key, value in args.spawn:
+        if not key.isdigit() or not args.first_sysid <= int(key) <= last:
+            parser.error(f"--spawn {key}={value}: system id must be one of {args.first_sysid}..{last}")
+        try:
+            east_north(value)
+        except argparse.ArgumentTypeError as exc:
+            parser.error(f"--spawn {key}={value}: {exc}")
 
 
 def _demo(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from fsw.core.clock import SimClock
 from fsw.core.faults import FaultError, decode_table, describe
-from fsw.core.keys import HOMEBASE_NODE, SIM_NODE, Keys, cobot_node, host_name, sysid_of_cobot_node
+from fsw.core.keys import EARTH_NODE, HOMEBASE_NODE, SIM_NODE, Keys, cobot_node, host_name, sysid_of_cobot_node
 from fsw.core.mavlink import DatagramParser, mav, px4_mode_parts
 from fsw.core.router import READY as ROUTER_READY
 from fsw.core.transport import Transport, TransportError
@@ -140,8 +140,9 @@ def default_run_dir(swarm: str) -> Path:
 
 class Launcher:
     def __init__(self, *, cobots: int, speed: float, duration: float | None, run_dir: Path, keys: Keys,
-                 router: str, batteries: list[str], table: bool, hosts: int | None = None,
-                 process_per_cobot: bool = False, first_sysid: int = 1, join: bool = False):
+                 router: str, batteries: list[str], table: bool, hosts: int | None = None, spawns: list[str] = (),
+                 process_per_cobot: bool = False, first_sysid: int = 1, join: bool = False,
+                 space: list[str] = (), earth: list[str] | None = None):
         self.cobots = cobots
         self.join = join  # hosts only, for the swarm whose router is `router` (on another machine)
         self.speed = speed
@@ -162,8 +163,12 @@ class Launcher:
             sim_args = py + ["sim_bridge", "--speed", repr(speed), "--await-cobots", str(cobots)] + common
             for b in batteries:
                 sim_args += ["--battery", b]
+            for at in spawns:
+                sim_args += ["--spawn", at]
             self._add(SIM_NODE, sim_args)
-            self._add(HOMEBASE_NODE, py + ["fsw.homebase", "--cobots", str(cobots)] + common)
+            self._add(HOMEBASE_NODE, py + ["fsw.homebase", "--cobots", str(cobots)] + list(space) + common)
+            if earth is not None:  # the link's other end, on the same plan
+                self._add(EARTH_NODE, py + ["fsw.earth"] + earth + list(space) + common)
         sysids = list(range(first_sysid, first_sysid + cobots))
         groups = spread(sysids, cobots if process_per_cobot else hosts or default_hosts(cobots))
         for group in groups:

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 
-from fsw.core.cli_args import add_common, keys_from, name_value, non_negative_float, sysid
+from fsw.core.cli_args import add_common, east_north, keys_from, name_value, non_negative_float, sysid
 from fsw.core.params import ParamError, ParamStore
 from fsw.core.runtime import run_stepping_node, setup_logging
 from sim_bridge.params import ALL
@@ -20,6 +21,9 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, Param
     parser.add_argument("--await-cobots", type=int, default=0, metavar="N",
                         help="hold simulation time at 0 until N Cobots are present, a wall minute at most (default 0: start at once)")
     parser.add_argument("--battery", type=name_value, action="append", default=[], metavar="SYSID=FRACTION", help="initial state of charge of a Cobot (0..1)")
+    parser.add_argument("--spawn", type=name_value, action="append", default=[], metavar="SYSID=EAST,NORTH",
+                        help="where a Cobot starts, metres east and north of the Home-base, on the ground "
+                             "(default: its row on the landing pad; repeatable)")
     args = parser.parse_args(argv)
     keys_from(parser, args)
     if not 0 <= args.await_cobots <= 199:
@@ -39,6 +43,12 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, Param
         if not 0.0 <= fraction <= 1.0:
             parser.error(f"--battery {key}={value}: fraction outside 0..1")
         soc[k] = fraction
+    args.spawn_at = {}
+    for key, value in args.spawn:
+        try:
+            args.spawn_at[sysid(key)] = east_north(value)
+        except argparse.ArgumentTypeError as exc:
+            parser.error(f"--spawn {key}={value}: {exc}")
     return args, params, soc
 
 
@@ -49,8 +59,13 @@ def main(argv: list[str] | None = None) -> int:
     from sim_bridge.bridge import SimBridge  # pybullet loads only once the arguments are good
 
     def node(transport, stop):
-        return SimBridge(params, transport, keys, speed=args.speed, duration=args.duration, initial_soc=soc,
-                         await_cobots=args.await_cobots).run(stop)
+        try:
+            bridge = SimBridge(params, transport, keys, speed=args.speed, duration=args.duration, initial_soc=soc,
+                               await_cobots=args.await_cobots, spawn_at=args.spawn_at)
+        except ValueError as exc:  # what only the scene can check (a spawn beyond its terrain)
+            logging.getLogger("sim").error("%s", exc)
+            return 2
+        return bridge.run(stop)
 
     return run_stepping_node(node, args.router)
 

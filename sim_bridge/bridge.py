@@ -68,7 +68,8 @@ def spawn_point(sysid: int) -> tuple[float, float]:
 
 class SimBridge:
     def __init__(self, params: ParamStore, transport: Transport, keys: Keys, *, speed: float,
-                 duration: float | None, initial_soc: dict[int, float], await_cobots: int = 0):
+                 duration: float | None, initial_soc: dict[int, float], await_cobots: int = 0,
+                 spawn_at: dict[int, tuple[float, float]] | None = None):
         self.p = params
         self.transport = transport
         self.keys = keys
@@ -82,6 +83,10 @@ class SimBridge:
         self.origin = GeoOrigin(params["SIM_ORIGIN_LAT"], params["SIM_ORIGIN_LON"], params["SIM_ORIGIN_ALT"])
         scene = build_scene(params, self.dt)
         self.terrain, self.world = scene.terrain, scene.world
+        self.spawn_at = dict(spawn_at or {})  # declared spawns, (east, north) by system id; the others their row
+        for sysid, (east, north) in self.spawn_at.items():
+            if max(abs(east), abs(north)) > self.terrain.half:
+                raise ValueError(f"--spawn {sysid}={east:g},{north:g}: outside the {2 * self.terrain.half:g} m terrain")
         self.airframe = Airframe.from_params(params)
         homebase_antenna = (0.0, 0.0, self.terrain.height_at(0.0, 0.0) + params["SIM_RADIO_HB_H"])
         self.radio = RadioLinks(self.world, RadioModel(params), scene.cave, homebase_antenna, self.airframe.size[2] / 2)
@@ -146,7 +151,7 @@ class SimBridge:
         log.warning("cobot %d %s: removed from the barrier, motors cut", sysid, why)
 
     def _spawn(self, sysid: int) -> None:
-        east, north = spawn_point(sysid)
+        east, north = self.spawn_at.get(sysid) or spawn_point(sysid)
         z = self.terrain.height_at(east, north) + self.airframe.size[2] / 2 + 0.01
         soc = self.initial_soc.get(sysid, 1.0)
         self.vehicles[sysid] = SimVehicle(sysid, self.world, self.airframe, self.p, self.origin, (east, north, z), soc)

@@ -162,6 +162,8 @@ def run_host(host: CobotHost, transport: Transport, keys: Keys, stop: threading.
         return 0
     held.append(link)
     status = {sysid: t.publisher(keys.status(cobot.node)) for sysid, cobot in host.cobots.items()}
+    for cobot in host.cobots.values():
+        cobot.dtn.requests = t.requests(keys.dtn(cobot.node))  # the command line's `dtn send` and `dtn ls`
     presence = {sysid: (t.declare_presence(keys.alive(cobot.node)), t.declare_presence(keys.hosted(host.name, cobot.node)))
                 for sysid, cobot in host.cobots.items()}
 

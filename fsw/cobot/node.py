@@ -7,7 +7,9 @@ radio node, random seeds and MAVLink sequence. Any exception while handling one 
 counted and logged and never stops the Cobot; an exception in its step stops it (the host's
 business). Every frame sent and received, and the simulator's ground truth at 10 Hz, go into
 the Cobot's telemetry log (logs/cobot-K.tlog). An injected MAVLINK_SIGNAL failure silences the
-radio both ways; only the injection command that ends it still gets through.
+radio both ways; only the injection command that ends it still gets through. Its DTN bundle agent
+runs on the same radio (fsw/dtn/radio_cl.py), with its own endpoints (fsw/cobot/dtn_services.py)
+and each flight's log sent to Earth when it disarms (fsw/cobot/flight_log.py).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from pathlib import Path
 
 from mypy_extensions import mypyc_attr
 
-from fsw.core.keys import HOMEBASE_SYSID, cobot_node
+from fsw.core.keys import EARTH_NODE, HOMEBASE_SYSID, cobot_node
 from fsw.core.mavlink import DatagramParser, mav
 from fsw.core.node_status import encode_status
 from fsw.core.params import ParamStore
@@ -27,6 +29,10 @@ from fsw.core.tlog import TlogWriter
 from fsw.cobot.commands import command_of
 from fsw.cobot.flight import FlightSoftware
 from fsw.cobot.mavlink_endpoint import MavlinkEndpoint
+from fsw.cobot.dtn_services import CobotServices
+from fsw.cobot.flight_log import FlightLogs
+from fsw.dtn.bundle import endpoint
+from fsw.dtn.store import QuotaFull
 from fsw.dtn.radio_cl import open_node, status_message
 from hil.contract import HIL_STATE, decode_step, encode_actuators, step_frames
 
@@ -36,6 +42,7 @@ STATUS_PERIOD_US = 1_000_000
 TRUTH_LOG_PERIOD_US = 100_000
 RADIO_STATUS_PERIOD_S = 1.0
 DTN_STATUS_PERIOD_S = 1.0  # SS_DTN_STATUS, the bundle agent's store and counters
+FLIGHT_LOG_LIFETIME_MS = 30 * 24 * 3600 * 1000  # a flight log waits a month for its way to Earth
 # Frames of 5 steps go out as one radio packet: each packet costs a Zenoh hop and the radio layer
 # of every node that takes it in, so packets per second, not bytes, are what a swarm's air costs.
 RADIO_BATCH_US = 20_000
@@ -63,8 +70,13 @@ class CobotNode:
         self.endpoint = MavlinkEndpoint(sysid, self.fsw, params, self._outbox.append, mission_path, self._to_cobot)
         self.tlog = TlogWriter(run_dir / "logs" / f"{self.node}.tlog", time.time_ns() // 1000) if run_dir else None
         self.radio = RadioPort(self.node, sysid, sysid, air)
+        self.services = CobotServices(self.endpoint, lambda: self.dtn.dtn_time(self._time_usec))
         self.dtn = open_node(self.node, self.radio.mesh, run_dir, int(params["SS_DTN_QUOTA"]) * 1024,
-                             int(params["SS_DTN_ROUTING"]))
+                             int(params["SS_DTN_ROUTING"]), self.services.deliver)
+        self.services.agent = self.dtn.agent
+        params.on_change(self._dtn_param)
+        self.flight_logs = FlightLogs(self.tlog, self._send_flight_log)
+        self.params = params
         self.endpoint.telemetry.add_builder(mav.MAVLINK_MSG_ID_SS_DTN_STATUS, self._dtn_status, DTN_STATUS_PERIOD_S)
         self.endpoint.telemetry.add_builder(mav.MAVLINK_MSG_ID_RADIO_STATUS, self._radio_status, RADIO_STATUS_PERIOD_S)
         self.radio_queue_full = 0
@@ -145,6 +157,7 @@ class CobotNode:
         for delivered in self.radio.poll(now):
             self._on_radio(delivered)
         self.dtn.step(now)
+        self.flight_logs.update(self.fsw.bus.vehicle_status.latest.armed)
         self.endpoint.after_step(now)
         if now >= self._next_flush:  # one radio packet per 20 ms, not per step
             self._next_flush = now + RADIO_BATCH_US
@@ -164,8 +177,22 @@ class CobotNode:
         if self.tlog is not None:
             self.tlog.close()
 
+    def _send_flight_log(self, flight: bytes) -> None:
+        if not self.params["SS_DTN_LOGS"]:
+            return
+        try:
+            self.dtn.agent.submit("logs", endpoint(EARTH_NODE, "logs"), flight, self.dtn.dtn_time(self._time_usec),
+                                  FLIGHT_LOG_LIFETIME_MS)
+        except QuotaFull:
+            self.endpoint.statustext(mav.MAV_SEVERITY_WARNING, "Flight log not sent: the DTN store is full")
+
+    def _dtn_param(self, name: str, value: float | int) -> None:
+        """SS_DTN_QUOTA takes effect at once (a smaller quota refuses what does not fit; nothing held is dropped)."""
+        if name == "SS_DTN_QUOTA":
+            self.dtn.agent.store.quota = int(value) * 1024
+
     def _dtn_status(self):
-        return status_message(self.endpoint.codec.mav, self.dtn, self._time_usec)
+        return status_message(self.endpoint.codec.mav, self.dtn.agent, self._time_usec)
 
     def _log_truth(self) -> None:
         truth = step_frames(self._datagram).get(HIL_STATE.id)
@@ -194,4 +221,4 @@ class CobotNode:
         return encode_status(self.endpoint.codec, now, mav.SS_NODE_KIND_COBOT, armed=bus.vehicle_status.latest.armed,
                              custom_mode=self.endpoint.custom_mode(), altitude=alt, battery=battery,
                              dropped=dropped) + self.radio.stats_frames(self.endpoint.codec) + self.endpoint.codec.encode(
-                                 status_message(self.endpoint.codec.mav, self.dtn, now))
+                                 status_message(self.endpoint.codec.mav, self.dtn.agent, now))

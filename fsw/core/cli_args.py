@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from fsw.core.keys import DEFAULT_SWARM, MAX_COBOT_ID, Keys, is_cobot
@@ -38,6 +39,17 @@ def positive_float(text: str) -> float:
     if value == 0.0:
         raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
     return value
+
+
+def east_north(text: str) -> tuple[float, float]:
+    """EAST,NORTH in metres (a place in the world): two finite numbers."""
+    try:
+        east, north = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: EAST,NORTH in metres") from None
+    if not (math.isfinite(east) and math.isfinite(north)):
+        raise argparse.ArgumentTypeError(f"{text!r}: finite metres")
+    return east, north
 
 
 def sysid(text: str) -> int:

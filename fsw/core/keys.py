@@ -28,6 +28,14 @@ class Keys:
     def status(self, node: str) -> str:
         return f"{self.root}/status/{node}"
 
+    def space(self, node: str) -> str:
+        """What `node` (the homebase, Earth) put on the link to Earth, with when it left."""
+        return f"{self.root}/space/{node}"
+
+    def dtn(self, node: str) -> str:
+        """Queryable: requests to `node`'s bundle agent (fsw/dtn/requests.py), from the command line."""
+        return f"{self.root}/dtn/{node}"
+
     @property
     def clock(self) -> str:
         return f"{self.root}/sim/clock"
@@ -70,6 +78,7 @@ def host_name(sysids) -> str:
 
 
 HOMEBASE_NODE = "homebase"
+EARTH_NODE = "earth"  # the Earth ground station: a DTN node, not on the radio or the MAVLink links
 SIM_NODE = "sim"
 MAX_COBOT_ID = 199  # Cobot system ids are 1..199 (the homebase and the sim take ids above)
 HOMEBASE_SYSID = 200  # the Home-base's MAVLink system id, also its number as a radio node

@@ -953,6 +953,10 @@ class MeshNode:
         return self.tx.enqueue(encode_packet(Packet(BUNDLES, self.node, neighbour, self.node, neighbour,
                                                     self._next_seq(BUNDLES), 0, frame)), now, bulk=True)
 
+    def backlog_usec(self, now: int) -> int:
+        """How long what this radio has queued takes to go out at its channel's rate now."""
+        return int(self.tx.queued_bytes * 8e6 / self._channel_rate(now))
+
     def contacts(self) -> list[int]:
         """The nodes this one hears directly now (their beacons arrive): a DTN agent's contacts."""
         return sorted(self.neighbours.peers())

@@ -52,6 +52,24 @@ class TlogWriter:
             self._next_flush_usec = sim_time_usec + FLUSH_INTERVAL_USEC
             self.flush()
 
+    @property
+    def size(self) -> int:
+        """Bytes logged so far, the buffered ones included: where the next record begins."""
+        return (self._file.tell() if self._file is not None else 0) + len(self._buf)
+
+    def since(self, offset: int) -> bytes:
+        """The records logged from `offset` (a `size` taken earlier) on, flushed and read back."""
+        self.flush()
+        if self._file is None:
+            return b""
+        try:
+            with open(self.path, "rb") as f:
+                f.seek(offset)
+                return f.read()
+        except OSError as exc:
+            log.warning("telemetry log %s cannot be read back: %s", self.path, exc)
+            return b""
+
     def flush(self) -> None:
         if self._file is None or not self._buf:
             return

@@ -135,6 +135,37 @@ class Latest:
         return slot.popleft() if slot else None
 
 
+class Request:
+    """A query held for its process's own thread to answer: `payload` asked, `answer` once."""
+
+    def __init__(self, query: zenoh.Query) -> None:
+        self._query = query
+        self.payload = query.payload.to_bytes() if query.payload is not None else b""
+
+    def answer(self, payload: bytes) -> None:
+        try:
+            self._query.reply(self._query.key_expr, payload)
+        except zenoh.ZError:
+            pass  # the asker has gone (its time-out passed)
+        finally:
+            self._query.drop()  # the asker's get ends here, not at garbage collection
+
+
+class Requests:
+    """The queries on one key in arrival order, kept for a reader that drains them in its own
+    step (a node whose state only its stepping thread may touch, such as a bundle store)."""
+
+    def __init__(self) -> None:
+        self._items: deque[Request] = deque()
+
+    def _on_query(self, query: zenoh.Query) -> None:
+        self._items.append(Request(query))
+
+    def drain(self) -> list[Request]:
+        items = self._items
+        return [items.popleft() for _ in range(len(items))]
+
+
 class Transport:
     """One Zenoh session of a process, bound to its asyncio loop."""
 
@@ -219,9 +250,16 @@ class Transport:
 
         self._declared.append(self.session.declare_queryable(key, on_query))
 
-    def ask(self, key: str, timeout_s: float) -> bytes | None:
-        """The first answer to a query on `key`, None if nothing answered within `timeout_s`."""
-        for reply in self.session.get(key, timeout=timeout_s):
+    def requests(self, key: str) -> Requests:
+        """The queries on `key`, each to be answered by whoever drains them (`Requests`)."""
+        requests = Requests()
+        self._declared.append(self.session.declare_queryable(key, requests._on_query))
+        return requests
+
+    def ask(self, key: str, timeout_s: float, payload: bytes | None = None) -> bytes | None:
+        """The first answer to a query on `key` (carrying `payload`), None if nothing answered
+        within `timeout_s`."""
+        for reply in self.session.get(key, payload=payload, timeout=timeout_s):
             if reply.ok is not None:
                 return reply.ok.payload.to_bytes()
         return None

@@ -60,14 +60,53 @@ class MtcpDecoder:
         return len(self._buffer)
 
 
-OnBundle = Callable[[str, bytes], Awaitable[None] | None]
+class MtcpSession:
+    """One MTCP connection, either way: it carries bundles both ways (as pyD3TN's client and
+    µD3TN's links do); `peer` is the far socket's address."""
+
+    def __init__(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter, limit: int = MAX_BUNDLE_BYTES):
+        self.reader, self.writer = reader, writer
+        host, port = writer.get_extra_info("peername")[:2]
+        self.peer = f"{host}:{port}"
+        self.decoder = MtcpDecoder(limit)
+
+    def send(self, bundle: bytes) -> None:
+        self.writer.write(encode(bundle))
+
+    async def drain(self) -> None:
+        """Wait until what was sent is in the kernel's hands; ConnectionError if the peer has gone."""
+        await self.writer.drain()
+
+    async def serve(self, on_bundle: OnBundle) -> bool:
+        """Hand each bundle received to `on_bundle(self, bundle)` until the peer closes; False if
+        the stream stopped being MTCP (the connection is closed either way)."""
+        try:
+            while data := await self.reader.read(READ_BYTES):
+                for bundle in self.decoder.feed(data):
+                    result = on_bundle(self, bundle)
+                    if result is not None:
+                        await result
+            return True
+        except MtcpError:
+            return False
+        except ConnectionError:
+            return True  # the peer went away mid-bundle: what it sent whole was handed on
+        finally:
+            self.writer.close()
+
+
+OnBundle = Callable[[MtcpSession, bytes], Awaitable[None] | None]
 
 
 class MtcpServer:
-    """Accepts MTCP connections and hands each bundle received to `on_bundle(peer, bundle)`."""
+    """Accepts MTCP connections and hands each bundle received to `on_bundle(session, bundle)`,
+    `on_open(session)` and `on_close(session)` when a connection comes and goes."""
 
-    def __init__(self, on_bundle: OnBundle, limit: int = MAX_BUNDLE_BYTES):
+    def __init__(self, on_bundle: OnBundle, limit: int = MAX_BUNDLE_BYTES,
+                 on_open: Callable[[MtcpSession], None] = lambda session: None,
+                 on_close: Callable[[MtcpSession], None] = lambda session: None):
         self.on_bundle = on_bundle
+        self.on_open, self.on_close = on_open, on_close
         self.limit = limit
         self.rejected = 0  # connections closed because the stream was not MTCP
         self._server: asyncio.Server | None = None
@@ -78,20 +117,13 @@ class MtcpServer:
         return self._server.sockets[0].getsockname()[1]
 
     async def _connection(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        host, port = writer.get_extra_info("peername")[:2]
-        peer, decoder = f"{host}:{port}", MtcpDecoder(self.limit)
+        session = MtcpSession(reader, writer, self.limit)
+        self.on_open(session)
         try:
-            while data := await reader.read(READ_BYTES):
-                for bundle in decoder.feed(data):
-                    result = self.on_bundle(peer, bundle)
-                    if result is not None:
-                        await result
-        except MtcpError:
-            self.rejected += 1
-        except ConnectionError:
-            pass  # the peer went away mid-bundle: what it sent whole was handed on
+            if not await session.serve(self.on_bundle):
+                self.rejected += 1
         finally:
-            writer.close()
+            self.on_close(session)
 
     async def close(self) -> None:
         if self._server is not None:

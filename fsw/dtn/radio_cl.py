@@ -12,13 +12,16 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
+from typing import Callable
 
 from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, cobot_node, is_cobot, sysid_of_cobot_node
 from fsw.core.mavlink import MAVLinkMessage
 from fsw.core.params import ParamSpec, iparam
-from fsw.core.radio import BROADCAST, MeshNode
+from fsw.core.radio import BROADCAST, MeshNode, RadioError
+from fsw.core.transport import Requests
 from fsw.dtn.agent import EVERY_CONTACT, Agent
 from fsw.dtn.bundle import Bundle
+from fsw.dtn.requests import serve
 from fsw.dtn.routing import MODES
 from fsw.dtn.store import BundleStore
 
@@ -30,10 +33,12 @@ TICK_US = 100_000  # the agent looks at its store and contacts 10 times a simula
 MISSION_EPOCH_MS = 1_136_073_600_000
 DEFAULT_QUOTA_KB = 65_536
 UINT32_MAX = 2**32 - 1
+RADIO_MAX_BUNDLE = 16_000  # bytes of a bundle in one radio frame (a quarter of a send queue); larger ones are fragmented
 
 PARAMS: list[ParamSpec] = [
-    iparam("SS_DTN_QUOTA", DEFAULT_QUOTA_KB, 1, 4_000_000, "KiB", "DTN: the bundle store's quota; a bundle beyond it is refused with a report"),
-    iparam("SS_DTN_ROUTING", 0, 0, len(MODES) - 1, "", "DTN: routing inside the swarm, 0 epidemic, 1 spray-and-wait"),
+    iparam("SS_DTN_QUOTA", DEFAULT_QUOTA_KB, 1, 4_000_000, "KiB", "DTN: the bundle store's quota, at once; a bundle beyond it is refused with a report"),
+    iparam("SS_DTN_LOGS", 1, 0, 1, "", "DTN: send each flight's telemetry log to dtn://earth/logs when the Cobot disarms"),
+    iparam("SS_DTN_ROUTING", 0, 0, len(MODES) - 1, "", "DTN: routing inside the swarm, 0 epidemic, 1 spray-and-wait (from the next start)"),
 ]
 
 
@@ -52,18 +57,23 @@ class RadioConvergence:
         self.agent = agent
         self.mesh = mesh
         self.epoch_ms = epoch_ms
-        self.unroutable = 0  # frames for a node that is not on the radio (Earth is not)
+        self.unroutable = 0  # frames for a node that is not on the radio (Earth is not), or too big for it
         self._now_usec = 0
         self._next_tick = 0
         self._heard: set[str] = set()  # the contacts the radio gave the agent
+        self.requests: Requests | None = None  # the command line's, once the node's process serves them
         agent.send = self._send
+        agent.max_bundle_bytes = RADIO_MAX_BUNDLE
 
     def _send(self, peer: str, frame: bytes) -> None:
         node = BROADCAST if peer == EVERY_CONTACT else radio_node(peer)
         if node is None:
             self.unroutable += 1
-        else:
+            return
+        try:
             self.mesh.send_bundle_frame(frame, node, self._now_usec)  # a full queue: sent again later
+        except RadioError:  # beyond a radio packet: the agent's limits keep its frames well inside
+            self.unroutable += 1
 
     def dtn_time(self, now_usec: int) -> int:
         return self.epoch_ms + now_usec // 1000
@@ -89,31 +99,34 @@ class RadioConvergence:
             self.agent.contact_lost(lost)
         self.agent.contacts = (self.agent.contacts - self._heard) | heard  # other links' contacts stay
         self._heard = heard
+        self.agent.send_delay_ms = self.mesh.backlog_usec(now_usec) // 1000
         self.agent.tick(now_ms)
+        serve(self.requests, self.agent, now_ms)
 
 
-def open_node(name: str, mesh: MeshNode, run_dir: Path | None, quota_bytes: int, mode: int = 0) -> RadioConvergence:
+def open_node(name: str, mesh: MeshNode, run_dir: Path | None, quota_bytes: int, mode: int = 0,
+              deliver: Callable[[Bundle], None] | None = None) -> RadioConvergence:
     """A node's agent on its radio, its store `dtn/<name>.sqlite` in the run folder (in memory
-    without one), routing by `mode` (an SS_DTN_ROUTING value)."""
+    without one), routing by `mode` (an SS_DTN_ROUTING value), handing what is for this node to
+    `deliver` (its services; by default only logged)."""
     path: Path | str = ":memory:"
     if run_dir is not None:
         (run_dir / "dtn").mkdir(parents=True, exist_ok=True)
         path = run_dir / "dtn" / f"{name}.sqlite"
     store = BundleStore(path, quota_bytes)
-    agent = Agent(name, store, lambda peer, frame: None, _delivered(name), mode=MODES[mode])
+    agent = Agent(name, store, lambda peer, frame: None, deliver or _logged(name), mode=MODES[mode])
     return RadioConvergence(agent, mesh, MISSION_EPOCH_MS)
 
 
-def _delivered(name: str):
-    def deliver(bundle: Bundle) -> None:  # services of their own come with their uses
+def _logged(name: str):
+    def deliver(bundle: Bundle) -> None:
         log.info("%s: delivered %s from %s (%d bytes)", name, bundle.primary.destination, bundle.primary.source,
                  len(bundle.payload))
     return deliver
 
 
-def status_message(m, cl: RadioConvergence, now_usec: int) -> MAVLinkMessage:
+def status_message(m, agent: Agent, now_usec: int) -> MAVLinkMessage:
     """SS_DTN_STATUS: the agent's store and counters (`m` the sender's MAVLink object)."""
-    agent = cl.agent
     stats, c = agent.store.stats(), agent.counters
     counts = (stats.bundles, stats.bytes, stats.quota, c.created, c.delivered, c.forwarded, c.expired, c.refused,
               c.malformed)

@@ -2,7 +2,8 @@
 
 It heartbeats on simulation time (from `sim/clock`) on the GCS link, relays between the UDP
 links and its radio (radio node 200 of the mesh), opens the API link of every Cobot that appears
-(`alive/cobot-K`, hosts joining from another machine included), keeps the swarm's fault table (republishes
+(`alive/cobot-K`, hosts joining from another machine included), runs its end of the link to
+Earth (fsw/dtn/space_link.py) for its bundle agent, keeps the swarm's fault table (republishes
 `ctl/faults` every second and drops faults whose time is up), and answers commands addressed to
 it (none are implemented yet: each gets MAV_RESULT_UNSUPPORTED).
 """
@@ -15,12 +16,14 @@ from pathlib import Path
 
 from fsw.core.clock import SimClock
 from fsw.core.faults import encode_table
-from fsw.core.keys import HOMEBASE_NODE, HOMEBASE_SYSID, Keys, sysid_of_cobot_node
+from fsw.core.keys import EARTH_NODE, HOMEBASE_NODE, HOMEBASE_SYSID, Keys, sysid_of_cobot_node
 from fsw.core.mavlink import RESULT_UNSUPPORTED, Codec, DatagramParser, MAVLinkMessage, frame_target, mav
 from fsw.core.node_status import encode_status
 from fsw.core.radio_port import Air, RadioPort
 from fsw.core.transport import Transport
+from fsw.dtn.contact_plan import ContactPlan
 from fsw.dtn.radio_cl import DEFAULT_QUOTA_KB, open_node, status_message
+from fsw.dtn.space_link import CarriedTerminal
 from fsw.homebase.gateway import Gateway
 
 log = logging.getLogger("homebase")
@@ -33,7 +36,7 @@ FAULTS_US = 1_000_000  # the fault table is republished this often
 
 class HomebaseNode:
     def __init__(self, transport: Transport, keys: Keys, instances: int, port_offset: int = 0,
-                 run_dir: Path | None = None):
+                 run_dir: Path | None = None, plan: ContactPlan | None = None):
         self.transport = transport
         self.keys = keys
         self.codec = Codec(HOMEBASE_SYSID, HOMEBASE_COMPID)
@@ -43,6 +46,8 @@ class HomebaseNode:
         self.air = Air(HOMEBASE_NODE)
         self.radio = RadioPort(HOMEBASE_NODE, HOMEBASE_SYSID, HOMEBASE_SYSID, self.air)
         self.dtn = open_node(HOMEBASE_NODE, self.radio.mesh, run_dir, DEFAULT_QUOTA_KB * 1024)
+        self.plan = plan  # the link to Earth's; None: no link
+        self.space: CarriedTerminal | None = None
         self.time_usec = 0
         self.radio_queue_full = 0
         self._next_heartbeat = 0
@@ -95,6 +100,8 @@ class HomebaseNode:
         self.time_usec = usec
         for delivered in self.radio.poll(self.time_usec):
             self._on_radio(delivered)
+        if self.space is not None:
+            self.space.step(self.dtn.dtn_time(self.time_usec))
         self.dtn.step(self.time_usec)
         self.air.flush()
         self._keep_faults()
@@ -105,15 +112,19 @@ class HomebaseNode:
         if self.time_usec >= self._next_status:
             self._next_status = self.time_usec + STATUS_US
             dropped = self.gateway.dropped + self.clock.dropped + self.radio_parser.dropped + self.air.dropped
+            dropped += self.space.malformed if self.space is not None else 0
             self.status.put(encode_status(self.codec, self.time_usec, mav.SS_NODE_KIND_HOMEBASE, dropped=dropped)
                             + self.radio.stats_frames(self.codec)
-                            + self.codec.encode(status_message(self.codec.mav, self.dtn, self.time_usec)))
+                            + self.codec.encode(status_message(self.codec.mav, self.dtn.agent, self.time_usec)))
 
     async def run(self, stop: asyncio.Event) -> int:
         t = self.transport
         self.air.open(t, self.keys)
         self.status = t.publisher(self.keys.status(HOMEBASE_NODE))
         self.faults = t.publisher(self.keys.ctl_faults)
+        self.dtn.requests = t.requests(self.keys.dtn(HOMEBASE_NODE))
+        if self.plan is not None:
+            self.space = CarriedTerminal(t, self.keys, self.plan, self.dtn.agent, EARTH_NODE)
         try:
             await self.gateway.open(range(1, self.instances + 1))
         except OSError as exc:

@@ -29,7 +29,10 @@ from fsw.dtn.bundle import (
     Status, StatusItem, decode_bundle, decode_status_report, encode_bundle, encode_status_report, endpoint, forwarded,
     fragment, make_bundle, reassemble, report_requested, status_report, unknown_block_verdict,
 )
+from fsw.dtn.agent import Agent
 from fsw.dtn.mtcp import MtcpServer, send_bundles
+from fsw.dtn.mtcp_cl import MtcpConvergence
+from fsw.dtn.store import BundleStore
 
 CREATED_MS = 800_000_000_123  # DTN time
 COBOT, EARTH = "dtn://cobot-3/science", "dtn://earth/science"
@@ -258,3 +261,40 @@ def test_a_bundle_sent_from_here_is_received_by_their_mtcp_socket():
     listener.close()
     (wire,) = received
     assert p7.Bundle.parse(wire).payload_block.data == b"spectrum"
+
+
+def test_an_mtcp_client_is_a_contact_of_earth_that_sends_in_and_takes_its_answers_on_the_same_connection():
+    """pyD3TN's client names itself by its bundles' source; a bundle Earth holds for it goes back
+    on its connection, and Earth lets go of it once the kernel has it (MTCP has no acknowledgement)."""
+    async def run():
+        earth = Agent("earth", BundleStore(":memory:", 1_000_000), lambda peer, frame: None, lambda bundle: None)
+        now = [CREATED_MS + 1000]
+        cl = MtcpConvergence(earth, lambda: now[0])
+        port = await cl.start("127.0.0.1", 0)
+        answers = []
+
+        def client():
+            with MTCPConnection("127.0.0.1", port, timeout=10) as conn:
+                conn.send_bundle(bytes(theirs(source="dtn://gs1/app", destination="dtn://cobot-3/mission", lifetime=3600)))
+                answers.append(conn.recv_bundle())
+        thread = asyncio.ensure_future(asyncio.to_thread(client))
+        for _ in range(500):
+            if "gs1" in earth.contacts:
+                break
+            await asyncio.sleep(0.01)
+        held_for_cobot = [h.destination for h in earth.held()]
+        earth.submit("ops", EID("dtn://gs1/app"), b"answer", now[0], 3_600_000)
+        for _ in range(500):
+            earth.tick(now[0])
+            now[0] += 100
+            if thread.done() and earth.counters.forwarded:
+                break
+            await asyncio.sleep(0.01)
+        await thread
+        await cl.close()
+        return earth, held_for_cobot, answers
+    earth, held_for_cobot, (answer,) = asyncio.run(run())
+    assert held_for_cobot == ["dtn://cobot-3/mission"]  # stored to go on, the MTCP peer is no route to it
+    assert p7.Bundle.parse(answer).payload_block.data == b"answer"
+    assert earth.counters.forwarded == 1 and [h.destination for h in earth.held()] == ["dtn://cobot-3/mission"]
+    assert "gs1" not in earth.contacts  # the connection closed: a contact lost

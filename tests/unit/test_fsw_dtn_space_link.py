@@ -4,7 +4,7 @@ time after they left; acknowledgements come back as late, and nothing is sent tw
 from fsw.dtn.agent import Agent
 from fsw.dtn.bundle import BundleFlag, endpoint
 from fsw.dtn.contact_plan import AU_M, ContactPlan
-from fsw.dtn.space_link import SpaceLink
+from fsw.dtn.space_link import SpaceLink, SpaceTerminal, decode_departure, encode_departure
 from fsw.dtn.store import BundleStore
 
 T0 = 800_000_000_000
@@ -65,3 +65,35 @@ def test_earth_uplinks_across_the_same_link():
     earth.submit("ops", endpoint("homebase", "mission"), b"mission plan", T0, DAY)
     run(space, [home, earth], T0, space.plan.passes[0].start_ms + space.plan.light_ms + 60_000, step=10_000)  # Earth sends in its pass
     assert science(home_got) == [b"mission plan"]
+
+
+def test_the_link_carries_only_what_is_for_the_far_side_and_hands_it_over_whole():
+    space, home, earth, earth_got, home_got = link()
+    home.contacts.add("cobot-1")  # a radio contact: the homebase's epidemic copies stay for it
+    home.submit("lab", endpoint("cobot-1", "ops"), b"for the swarm", T0, DAY)
+    home.submit("lab", endpoint("earth", "science"), b"for earth", T0, DAY)
+    opens = space.plan.passes[0].start_ms
+    run(space, [home, earth], T0 - space.plan.light_ms, opens + space.plan.light_ms + 120_000, step=10_000)
+    assert science(earth_got) == [b"for earth"]  # the Cobot's bundle never crossed to Earth
+    assert [h.destination for h in home.held()] == ["dtn://cobot-1/ops"]  # Earth's was released, not kept as a copy
+    assert earth.counters.received == 1
+
+
+def test_a_frame_between_the_terminals_processes_keeps_when_it_left():
+    assert decode_departure(encode_departure(T0 + 5, b"frame")) == (T0 + 5, b"frame")
+    assert decode_departure(b"\x00" * 8) is None and decode_departure(b"") is None
+
+
+def test_a_terminal_holds_what_arrives_for_the_light_time_after_it_left_not_after_it_came():
+    got = []
+    home = Agent("homebase", BundleStore(":memory:", 10_000_000), lambda peer, frame: None, got.append)
+    plan = ContactPlan.periodic(T0, DAY, 8 * MINUTE, 2000.0, 2, 1.0 * AU_M)
+    terminal = SpaceTerminal(plan, home, "earth", lambda departed, frame: None)
+    earth = Agent("earth", BundleStore(":memory:", 10_000_000), lambda peer, frame: terminal.receive(T0, frame), [].append)
+    earth.contacts.add("homebase")
+    earth.submit("ops", endpoint("homebase", "mission"), b"uplink", T0, DAY)
+    earth.tick(T0)
+    terminal.step(T0 + plan.light_ms - 1)
+    assert got == []
+    terminal.step(T0 + plan.light_ms)
+    assert [b.payload for b in got] == [b"uplink"]

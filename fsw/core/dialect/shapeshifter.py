@@ -2755,8 +2755,10 @@ SS_NODE_KIND_COBOT = 1
 enums["SS_NODE_KIND"][1] = EnumEntry("SS_NODE_KIND_COBOT", """A Cobot's flight software.""")
 SS_NODE_KIND_HOMEBASE = 2
 enums["SS_NODE_KIND"][2] = EnumEntry("SS_NODE_KIND_HOMEBASE", """The Home-base lander and gateway.""")
-SS_NODE_KIND_ENUM_END = 3
-enums["SS_NODE_KIND"][3] = EnumEntry("SS_NODE_KIND_ENUM_END", """""")
+SS_NODE_KIND_EARTH = 3
+enums["SS_NODE_KIND"][3] = EnumEntry("SS_NODE_KIND_EARTH", """The Earth ground station: a DTN node across the light time, not on the MAVLink links.""")
+SS_NODE_KIND_ENUM_END = 4
+enums["SS_NODE_KIND"][4] = EnumEntry("SS_NODE_KIND_ENUM_END", """""")
 
 # SS_RADIO_ENV
 enums["SS_RADIO_ENV"] = Enum()

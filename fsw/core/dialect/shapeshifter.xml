@@ -70,6 +70,7 @@
       <entry value="0" name="SS_NODE_KIND_SIM"><description>The physics simulator (owns simulation time).</description></entry>
       <entry value="1" name="SS_NODE_KIND_COBOT"><description>A Cobot's flight software.</description></entry>
       <entry value="2" name="SS_NODE_KIND_HOMEBASE"><description>The Home-base lander and gateway.</description></entry>
+      <entry value="3" name="SS_NODE_KIND_EARTH"><description>The Earth ground station: a DTN node across the light time, not on the MAVLink links.</description></entry>
     </enum>
     <enum name="SS_RADIO_ENV">
       <description>Propagation environment of a radio link (it sets the range).</description>
