@@ -14,7 +14,7 @@ from fsw.core.keys import DEFAULT_SWARM, MAX_COBOT_ID
 from fsw.core.transport import DEFAULT_ENDPOINT
 from fsw.dtn.radio_cl import MISSION_EPOCH_MS
 from fsw.dtn.space_link import add_space_link_args, plan_from, space_link_argv
-from fsw.earth.__main__ import DEFAULT_MTCP, add_earth_args, address as mtcp_address, run as run_earth
+from fsw.earth.__main__ import DEFAULT_MTCP, add_earth_args, as_option, listen_address, run as run_earth
 from ground.dtn import add_parser as add_dtn_parser, run as run_dtn
 from ground.fault import add_parser as add_fault_parser, run as run_fault
 from fsw.launcher import COBOTS_PER_HOST_MIN
@@ -62,7 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--no-table", action="store_true", help="print plain status lines instead of redrawing a table")
     launch.add_argument("--earth", action="store_true",
                         help="start the Earth ground station too (`shapeshifter earth`): a DTN node across the light time")
-    launch.add_argument("--earth-mtcp", default=DEFAULT_MTCP, metavar="HOST:PORT|off",
+    launch.add_argument("--earth-mtcp", type=listen_address, default=DEFAULT_MTCP, metavar="HOST:PORT|off",
                         help="with --earth: where Earth listens for MTCP (default %(default)s)")
     add_space_link_args(launch)
     hosting = launch.add_mutually_exclusive_group()
@@ -131,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
                             table=sys.stdout.isatty() and not args.no_table, hosts=args.hosts,
                             process_per_cobot=args.process_per_cobot, first_sysid=args.first_sysid,
                             join=args.join is not None, space=space_link_argv(args),
-                            earth=["--mtcp", args.earth_mtcp] if args.earth else None)
+                            earth=["--mtcp", as_option(args.earth_mtcp)] if args.earth else None)
         return asyncio.run(launcher.run())
     return 2
 
@@ -144,11 +144,6 @@ def _check_launch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
     if args.hosts is not None and args.hosts > args.cobots:
         parser.error(f"--hosts {args.hosts}: more hosts than the {args.cobots} cobots")
     plan_from(parser, args, MISSION_EPOCH_MS)  # the link's options, checked before anything starts
-    if args.earth_mtcp != "off":
-        try:
-            mtcp_address(args.earth_mtcp)
-        except argparse.ArgumentTypeError as exc:
-            parser.error(f"--earth-mtcp: {exc}")
     if args.join is not None:
         if args.earth:
             parser.error("--join runs Cobot hosts only: --earth belongs to the swarm being joined")

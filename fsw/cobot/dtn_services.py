@@ -20,7 +20,7 @@ from typing import Callable
 from fsw.core.mavlink import mav
 from fsw.cobot.mavlink_endpoint import MavlinkEndpoint
 from fsw.cobot.mission import MissionStore
-from fsw.cobot.mission_plan import LIST_NAMES, RESULT_NAMES, PlanError, load_plan
+from fsw.cobot.mission_plan import LIST_NAMES, PlanError, load_plan, result_name
 from fsw.cobot.mission_protocol import State
 from fsw.dtn.agent import Agent
 from fsw.dtn.bundle import Bundle
@@ -54,7 +54,7 @@ class CobotServices:
             lists = load_plan(plan)
         except PlanError as exc:
             self.endpoint.statustext(mav.MAV_SEVERITY_WARNING, f"DTN mission refused: {exc}"[:150])
-            return {"result": RESULT_NAMES.get(exc.result, str(exc.result)), "list": LIST_NAMES[exc.mission_type],
+            return {"result": result_name(exc.result), "list": LIST_NAMES[exc.mission_type],
                     "item": exc.item, "reason": str(exc)}
         for mission_type, items in lists.items():
             if items:

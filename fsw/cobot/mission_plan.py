@@ -1,5 +1,6 @@
 """A QGroundControl plan file (`.plan`, the JSON a PX4 user saves and uplinks) as the three lists
-the mission store holds, each item checked exactly as a MAVLink upload's (`validate_item`).
+the mission store holds, each item taken and checked exactly as a MAVLink upload's (as a
+MISSION_ITEM is taken, `item_from_degrees`, then `validate_item`).
 
 Read as QGroundControl writes it (src/MissionManager/PlanMasterController, MissionController,
 GeoFenceController, RallyPointController): `mission.items` of type SimpleItem with `command`,
@@ -17,14 +18,16 @@ import json
 import math
 
 from fsw.core.mavlink import mav
-from fsw.cobot.mission import FENCE, GLOBAL_FRAMES, MAX_ITEMS, MISSION, RALLY, MissionItem, validate_item
+from fsw.cobot.mission import FENCE, MAX_ITEMS, MISSION, RALLY, MissionItem, validate_item
+from fsw.cobot.mission_protocol import item_from_degrees
 
-RESULT_NAMES = {v: k for k, v in vars(mav).items() if k.startswith("MAV_MISSION_") and isinstance(v, int)
-                and k not in ("MAV_MISSION_TYPE_MISSION", "MAV_MISSION_TYPE_FENCE", "MAV_MISSION_TYPE_RALLY",
-                              "MAV_MISSION_TYPE_ALL")}
-_INT_FRAME = {mav.MAV_FRAME_GLOBAL: mav.MAV_FRAME_GLOBAL_INT,
-              mav.MAV_FRAME_GLOBAL_RELATIVE_ALT: mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT}
 LIST_NAMES = {MISSION: "mission", FENCE: "fence", RALLY: "rally"}
+
+
+def result_name(result: int) -> str:
+    """A MAV_MISSION_RESULT's name, as the dialect has it."""
+    entry = mav.enums["MAV_MISSION_RESULT"].get(result)
+    return entry.name if entry is not None else str(result)
 
 
 class PlanError(ValueError):
@@ -67,12 +70,8 @@ def _number(value: object, what: str) -> float:
 
 
 def _item(frame: int, command: int, params: list, autocontinue: bool = True) -> tuple:
-    p = [_number(v, f"command {command} param {n + 1}") for n, v in enumerate(params)]
-    x, y = p[4], p[5]
-    if frame in GLOBAL_FRAMES:
-        x, y = x * 1e7, y * 1e7
-    whole = [round(v) if math.isfinite(v) else 0 for v in (x, y)]
-    return _INT_FRAME.get(frame, frame), command, int(autocontinue), *p[:4], *whole, p[6]
+    """An item's fields as MISSION_ITEM has them, from seq on: (frame, command, autocontinue, its seven params)."""
+    return frame, command, int(autocontinue), *(_number(v, f"command {command} param {n + 1}") for n, v in enumerate(params))
 
 
 def _mission(items: list) -> list[tuple]:
@@ -123,11 +122,12 @@ def _checked(mission_type: int, raw: list[tuple]) -> tuple[MissionItem, ...]:
     if len(raw) > MAX_ITEMS[mission_type]:
         raise PlanError(f"{LIST_NAMES[mission_type]}: {len(raw)} items, at most {MAX_ITEMS[mission_type]}",
                         mav.MAV_MISSION_NO_SPACE, mission_type)
-    items = tuple(MissionItem(n, frame, command, int(n == 0 and mission_type == MISSION), auto, p1, p2, p3, p4, x, y, z,
-                              mission_type) for n, (frame, command, auto, p1, p2, p3, p4, x, y, z) in enumerate(raw))
-    for item in items:
-        result = validate_item(item, len(items))
+    items = []
+    for n, (frame, command, auto, *params) in enumerate(raw):
+        item = item_from_degrees(n, frame, command, int(n == 0 and mission_type == MISSION), auto, *params, mission_type)
+        result = item if isinstance(item, int) else validate_item(item, len(raw))
         if result != mav.MAV_MISSION_ACCEPTED:
-            raise PlanError(f"{LIST_NAMES[mission_type]} item {item.seq} (command {item.command}): "
-                            f"{RESULT_NAMES.get(result, result)}", result, mission_type, item.seq)
-    return items
+            raise PlanError(f"{LIST_NAMES[mission_type]} item {n} (command {command}): {result_name(result)}", result,
+                            mission_type, n)
+        items.append(item)
+    return tuple(items)

@@ -47,21 +47,29 @@ def item_from_int(msg: MAVLinkMessage) -> MissionItem:
 
 
 def item_from_float(msg: MAVLinkMessage) -> MissionItem | int:
-    """A legacy MISSION_ITEM as stored, or the MAV_MISSION_RESULT refusing it.
+    """A legacy MISSION_ITEM as stored, or the MAV_MISSION_RESULT refusing it."""
+    return item_from_degrees(msg.seq, msg.frame, msg.command, msg.current, msg.autocontinue, msg.param1, msg.param2,
+                             msg.param3, msg.param4, msg.x, msg.y, msg.z, msg.mission_type)
+
+
+def item_from_degrees(seq: int, frame: int, command: int, current: int, autocontinue: int, param1: float,
+                      param2: float, param3: float, param4: float, x: float, y: float, z: float,
+                      mission_type: int) -> MissionItem | int:
+    """An item given as MISSION_ITEM gives it (a global position in degrees), as stored, or the
+    MAV_MISSION_RESULT refusing it (a QGroundControl plan file's items too).
 
     PX4 takes the *_INT frames only in MISSION_ITEM_INT; a NaN position cannot be stored as integers.
     """
-    if msg.frame in _FLOAT_FRAME:
+    if frame in _FLOAT_FRAME:
         return mav.MAV_MISSION_UNSUPPORTED_FRAME
-    x, y = msg.x, msg.y
-    if msg.frame in GLOBAL_FRAMES:
+    if frame in GLOBAL_FRAMES:
         if not math.isfinite(x):
             return mav.MAV_MISSION_INVALID_PARAM5_X
         if not math.isfinite(y):
             return mav.MAV_MISSION_INVALID_PARAM6_Y
         x, y = x * 1e7, y * 1e7
-    return MissionItem(msg.seq, _INT_FRAME.get(msg.frame, msg.frame), msg.command, msg.current, msg.autocontinue,
-                       msg.param1, msg.param2, msg.param3, msg.param4, _whole(x), _whole(y), msg.z, msg.mission_type)
+    return MissionItem(seq, _INT_FRAME.get(frame, frame), command, current, autocontinue, param1, param2, param3, param4,
+                       _whole(x), _whole(y), z, mission_type)
 
 
 def _whole(value: float) -> int:

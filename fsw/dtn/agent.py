@@ -139,6 +139,8 @@ class Agent:
     # a larger one is fragmented (RFC 9171 5.8) before it goes to such a contact
     max_bundle: dict[str, int] = field(default_factory=dict)
     max_bundle_bytes: int | None = None
+    # a contact on a link of its own (Earth's, an MTCP connection): its frames go there, not to `send`
+    links: dict[str, Callable[[bytes], None]] = field(default_factory=dict)
     counters: Counters = field(default_factory=Counters)
     contacts: set[str] = field(default_factory=set)
     _in_flight: dict[tuple[str, str], InFlight] = field(default_factory=dict)
@@ -253,21 +255,21 @@ class Agent:
         if kept is None:  # deleted here, as the RFC asks: the previous hop need not keep it either
             self.counters.deleted += 1
             self._report(bundle, Status.DELETED, reason, now_ms)
-            self.send(peer, encode_frame(ACK, key))
+            self._send(peer, encode_frame(ACK, key))
             return
         try:
             fresh = self._accept(kept, now_ms, max(copies, 1))
         except QuotaFull:
             self.counters.refused += 1
             self._report(kept, Status.DELETED, ReasonCode.DEPLETED_STORAGE, now_ms)
-            self.send(peer, encode_frame(REFUSE, key, int(ReasonCode.DEPLETED_STORAGE)))
+            self._send(peer, encode_frame(REFUSE, key, int(ReasonCode.DEPLETED_STORAGE)))
             return
         if fresh and not verdict.report:
             self._report(kept, Status.RECEIVED, ReasonCode.NO_INFO, now_ms)
         elif not fresh:
             self.counters.duplicates += 1
         self._peer_has[peer] = self._peer_has.get(peer, frozenset()) | {digest(key)}  # it need not come back
-        self.send(peer, encode_frame(ACK, key))
+        self._send(peer, encode_frame(ACK, key))
 
     def _acknowledged(self, peer: str, key: str, now_ms: int) -> None:
         flight = self._in_flight.pop((peer, key), None)
@@ -326,11 +328,18 @@ class Agent:
                 continue  # its fragments go from the next tick
             bundle = decode_bundle(self.store.data(h.key))
             residence = max(0, now_ms - held[h.key].received_ms)
-            self.send(peer, encode_frame(BUNDLE, encode_bundle(forwarded(bundle, self.node_id, residence)), h.copies))
+            self._send(peer, encode_frame(BUNDLE, encode_bundle(forwarded(bundle, self.node_id, residence)), h.copies))
             # timed from when it leaves, behind what the convergence layer has queued already
             self._in_flight[(peer, h.key)] = InFlight(now_ms + self.send_delay_ms, h.copies, (peer, h.key) in self._in_flight)
             self.counters.sent += 1
             room -= 1
+
+    def _send(self, peer: str, frame: bytes) -> None:
+        link = self.links.get(peer)
+        if link is None:
+            self.send(peer, frame)
+        else:
+            link(frame)
 
     def _fragment(self, h: Held, max_size: int) -> None:
         """Replace a stored bundle by its fragments of at most `max_size` bytes; one that must not

@@ -36,15 +36,6 @@ class MtcpConvergence:
         self.names: dict[MtcpSession, str] = {}  # a session's node name, or its address while anonymous
         self.server = MtcpServer(self._on_bundle, on_open=self._open, on_close=self._closed)
         self._tasks: set[asyncio.Task] = set()
-        other = agent.send
-
-        def send(peer: str, frame: bytes) -> None:
-            session = self.sessions.get(peer)
-            if session is None:
-                other(peer, frame)
-            else:
-                self._send(peer, session, frame)
-        agent.send = send
 
     async def start(self, host: str, port: int) -> int:
         """Listen for MTCP connections and keep the configured peers' open; the port bound."""
@@ -80,6 +71,7 @@ class MtcpConvergence:
         self.sessions[node] = session
         self.agent.routes[node] = lambda destination, node=node: destination == node
         self.agent.max_bundle[node] = MAX_BUNDLE_BYTES
+        self.agent.links[node] = lambda frame: self._send(node, session, frame)
         self.agent.contacts.add(node)
         log.info("MTCP contact %s at %s", node, session.peer)
 
@@ -90,6 +82,7 @@ class MtcpConvergence:
             self.agent.contact_lost(name)
             self.agent.routes.pop(name, None)
             self.agent.max_bundle.pop(name, None)
+            self.agent.links.pop(name, None)
 
     async def _keep_open(self, node: str, host: str, port: int) -> None:
         while True:

@@ -23,7 +23,7 @@ from fsw.dtn.agent import EVERY_CONTACT, Agent
 from fsw.dtn.bundle import Bundle
 from fsw.dtn.requests import serve
 from fsw.dtn.routing import MODES
-from fsw.dtn.store import BundleStore
+from fsw.dtn.store import open_store
 
 log = logging.getLogger("dtn")
 
@@ -109,12 +109,7 @@ def open_node(name: str, mesh: MeshNode, run_dir: Path | None, quota_bytes: int,
     """A node's agent on its radio, its store `dtn/<name>.sqlite` in the run folder (in memory
     without one), routing by `mode` (an SS_DTN_ROUTING value), handing what is for this node to
     `deliver` (its services; by default only logged)."""
-    path: Path | str = ":memory:"
-    if run_dir is not None:
-        (run_dir / "dtn").mkdir(parents=True, exist_ok=True)
-        path = run_dir / "dtn" / f"{name}.sqlite"
-    store = BundleStore(path, quota_bytes)
-    agent = Agent(name, store, lambda peer, frame: None, deliver or _logged(name), mode=MODES[mode])
+    agent = Agent(name, open_store(run_dir, name, quota_bytes), lambda peer, frame: None, deliver or _logged(name), mode=MODES[mode])
     return RadioConvergence(agent, mesh, MISSION_EPOCH_MS)
 
 

@@ -26,6 +26,7 @@ import struct
 from collections import deque
 from typing import Callable
 
+from fsw.core.cli_args import non_negative_float, positive_float
 from fsw.core.keys import EARTH_NODE, HOMEBASE_NODE, Keys, sysid_of_cobot_node
 from fsw.core.transport import Transport
 from fsw.dtn.agent import Agent
@@ -46,7 +47,6 @@ class SpaceTerminal:
     """One end of the link: `agent`'s contact with `far` on the ground station's `plan`."""
 
     def __init__(self, plan: ContactPlan, agent: Agent, far: str, transmit: Transmit):
-        self.plan = plan
         self.agent = agent
         self.far = far
         self.transmit = transmit
@@ -55,25 +55,16 @@ class SpaceTerminal:
         self.tx = Transmitter(self.tx_plan)
         self.queue: deque[bytes] = deque()
         self.line = DelayLine(plan.light_ms)
-        self.received = 0
         longest = max(p.end_ms - p.start_ms for p in plan.passes)
         agent.round_trip_ms[far] = 2 * plan.light_ms + longest + QUEUE_MARGIN_MS
         agent.window[far] = WINDOW  # the link paces them; acknowledgements are hours away
         agent.routes[far] = in_swarm if earth_end else (lambda node: not in_swarm(node))
         agent.max_bundle[far] = int(min(p.capacity_bits(p.start_ms) for p in plan.passes) // 8)  # what one pass carries
-        other = agent.send
-
-        def send(peer: str, frame: bytes) -> None:  # to the far end across this link, to anyone else as before
-            if peer == far:
-                self.queue.append(frame)
-            else:
-                other(peer, frame)
-        agent.send = send
+        agent.links[far] = self.queue.append
 
     def receive(self, departed_ms: int, frame: bytes) -> None:
         """A frame the far terminal put on the link at `departed_ms`."""
         self.line.put(departed_ms, frame)
-        self.received += 1
 
     def step(self, now_ms: int) -> None:
         """The agent's contact while this end may transmit, what its airtime allows put on the
@@ -142,15 +133,15 @@ PASS_COUNT = 400  # a year of daily passes: longer than any run
 
 def add_space_link_args(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("the Home-base's link to Earth (the same for both ends)")
-    group.add_argument("--earth-distance-au", type=float, default=DEFAULT_DISTANCE_AU,
+    group.add_argument("--earth-distance-au", type=positive_float, default=DEFAULT_DISTANCE_AU,
                        help="Earth-Saturn distance in AU, giving the one-way light time (default %(default)g)")
-    group.add_argument("--pass-first", type=float, default=DEFAULT_PASS_FIRST_S,
+    group.add_argument("--pass-first", type=non_negative_float, default=DEFAULT_PASS_FIRST_S,
                        help="simulated second at which Earth's first pass opens (default %(default)g)")
-    group.add_argument("--pass-every", type=float, default=DEFAULT_PASS_EVERY_S,
+    group.add_argument("--pass-every", type=positive_float, default=DEFAULT_PASS_EVERY_S,
                        help="simulated seconds from one pass to the next (default %(default)g)")
-    group.add_argument("--pass-length", type=float, default=DEFAULT_PASS_LENGTH_S,
+    group.add_argument("--pass-length", type=positive_float, default=DEFAULT_PASS_LENGTH_S,
                        help="simulated seconds a pass lasts (default %(default)g)")
-    group.add_argument("--pass-rate", type=float, default=DEFAULT_PASS_RATE_BPS,
+    group.add_argument("--pass-rate", type=positive_float, default=DEFAULT_PASS_RATE_BPS,
                        help="data rate during a pass, bit/s, each way (default %(default)g)")
 
 
@@ -164,12 +155,8 @@ def space_link_argv(args: argparse.Namespace) -> list[str]:
 def plan_from(parser: argparse.ArgumentParser, args: argparse.Namespace, epoch_ms: int) -> ContactPlan:
     """The contact plan the options declare, on DTN time from `epoch_ms` (simulation time 0);
     a bad option is the parser's error."""
-    if not 0 < args.earth_distance_au < 100:
+    if args.earth_distance_au >= 100:
         parser.error(f"--earth-distance-au {args.earth_distance_au}: within 0..100 AU")
-    if not args.pass_first >= 0:
-        parser.error(f"--pass-first {args.pass_first}: not negative")
-    if not args.pass_rate > 0:
-        parser.error(f"--pass-rate {args.pass_rate}: must be positive")
     try:
         return ContactPlan.periodic(epoch_ms + round(args.pass_first * 1000), round(args.pass_every * 1000),
                                     round(args.pass_length * 1000), args.pass_rate, PASS_COUNT,

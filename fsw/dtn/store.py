@@ -158,6 +158,14 @@ class BundleStore:
         self._db.close()
 
 
+def open_store(run_dir: Path | None, node: str, quota_bytes: int) -> BundleStore:
+    """A node's store, `dtn/<node>.sqlite` in the run folder (in memory without one)."""
+    if run_dir is None:
+        return BundleStore(":memory:", quota_bytes)
+    (run_dir / "dtn").mkdir(parents=True, exist_ok=True)
+    return BundleStore(run_dir / "dtn" / f"{node}.sqlite", quota_bytes)
+
+
 class _Transaction:
     """BEGIN IMMEDIATE ... COMMIT, ROLLBACK on an exception: one change, all or nothing."""
 

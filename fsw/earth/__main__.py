@@ -22,6 +22,16 @@ def address(text: str) -> tuple[str, int]:
     return host, int(port)
 
 
+def listen_address(text: str) -> tuple[str, int] | None:
+    """HOST:PORT to listen on, or None for "off"."""
+    return None if text == "off" else address(text)
+
+
+def as_option(where: tuple[str, int] | None) -> str:
+    """A `listen_address` as the option's text again, for a child process's command line."""
+    return "off" if where is None else f"{where[0]}:{where[1]}"
+
+
 def peer(text: str) -> tuple[str, tuple[str, int]]:
     node, equals, where = text.partition("=")
     if not equals or not node or "/" in node:
@@ -29,8 +39,8 @@ def peer(text: str) -> tuple[str, tuple[str, int]]:
     return node, address(where)
 
 
-def build_parser(prog: str = "python -m fsw.earth") -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=prog, description="The Earth ground station: a DTN node across the light time "
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m fsw.earth", description="The Earth ground station: a DTN node across the light time "
                                      "from the Home-base, archiving what it receives under RUN_DIR/earth and speaking "
                                      "MTCP for other DTN daemons.")
     add_earth_args(parser)
@@ -38,7 +48,7 @@ def build_parser(prog: str = "python -m fsw.earth") -> argparse.ArgumentParser:
 
 
 def add_earth_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--mtcp", default=DEFAULT_MTCP, metavar="HOST:PORT|off",
+    parser.add_argument("--mtcp", type=listen_address, default=DEFAULT_MTCP, metavar="HOST:PORT|off",
                         help="listen for MTCP (µD3TN's TCP convergence layer) there (default %(default)s; port 0: any)")
     parser.add_argument("--mtcp-peer", type=peer, action="append", default=[], metavar="NODE=HOST:PORT",
                         help="a DTN daemon to keep an MTCP connection open to, for bundles to dtn://NODE/ (repeatable)")
@@ -48,8 +58,8 @@ def add_earth_args(parser: argparse.ArgumentParser) -> None:
     add_common(parser)
 
 
-def main(argv: list[str] | None = None, prog: str = "python -m fsw.earth") -> int:
-    parser = build_parser(prog)
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
     return run(parser, args)
 
@@ -59,12 +69,6 @@ def run(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     plan = plan_from(parser, args, MISSION_EPOCH_MS)
     if not 1 <= args.quota <= 1_000_000:
         parser.error(f"--quota {args.quota}: within 1..1000000 MiB")
-    mtcp = None
-    if args.mtcp != "off":
-        try:
-            mtcp = address(args.mtcp)
-        except argparse.ArgumentTypeError as exc:
-            parser.error(f"--mtcp: {exc}")
     peers = dict(args.mtcp_peer)
     if len(peers) != len(args.mtcp_peer):
         parser.error("--mtcp-peer: each node once")
@@ -73,7 +77,7 @@ def run(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 
     async def node(transport, stop):
         run_dir = Path(args.run_dir) if args.run_dir else None
-        return await EarthNode(transport, keys, plan, run_dir, args.quota * 1024 * 1024, mtcp, peers).run(stop)
+        return await EarthNode(transport, keys, plan, run_dir, args.quota * 1024 * 1024, args.mtcp, peers).run(stop)
 
     return run_node(node, args.router)
 

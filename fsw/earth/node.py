@@ -27,7 +27,7 @@ from fsw.dtn.mtcp_cl import MtcpConvergence
 from fsw.dtn.radio_cl import MISSION_EPOCH_MS, TICK_US, status_message
 from fsw.dtn.requests import serve
 from fsw.dtn.space_link import CarriedTerminal
-from fsw.dtn.store import BundleStore
+from fsw.dtn.store import open_store
 from fsw.earth.archive import Archive
 
 log = logging.getLogger("earth")
@@ -41,17 +41,11 @@ class EarthNode:
                  mtcp: tuple[str, int] | None, peers: dict[str, tuple[str, int]]):
         self.transport, self.keys, self.plan = transport, keys, plan
         self.codec = Codec(EARTH_SYSID, mav.MAV_COMP_ID_MISSIONPLANNER)
-        path: Path | str = ":memory:"
-        if run_dir is not None:
-            (run_dir / "dtn").mkdir(parents=True, exist_ok=True)
-            path = run_dir / "dtn" / f"{EARTH_NODE}.sqlite"
         self.archive = Archive(run_dir / EARTH_NODE) if run_dir is not None else None
-        self.agent = Agent(EARTH_NODE, BundleStore(path, quota_bytes), lambda peer, frame: None, self._deliver)
+        self.agent = Agent(EARTH_NODE, open_store(run_dir, EARTH_NODE, quota_bytes), lambda peer, frame: None, self._deliver)
         self.mtcp_address = mtcp
         self.mtcp = MtcpConvergence(self.agent, lambda: self.now_ms, peers)
-        self.mtcp_port: int | None = None
         self.now_ms = MISSION_EPOCH_MS
-        self._usec = 0
         self._next_tick = 0
         self._next_status = 0
 
@@ -63,7 +57,7 @@ class EarthNode:
             self.archive.put(bundle, self.now_ms)
 
     def _on_tick(self, usec: int) -> None:
-        self._usec, self.now_ms = usec, MISSION_EPOCH_MS + usec // 1000
+        self.now_ms = MISSION_EPOCH_MS + usec // 1000
         self.space.step(self.now_ms)
         if usec >= self._next_tick:
             self._next_tick = usec + TICK_US
@@ -79,11 +73,11 @@ class EarthNode:
         t = self.transport
         if self.mtcp_address is not None:
             try:
-                self.mtcp_port = await self.mtcp.start(*self.mtcp_address)
+                port = await self.mtcp.start(*self.mtcp_address)
             except OSError as exc:
                 log.error("cannot listen for MTCP on %s:%d: %s", *self.mtcp_address, exc)
                 return 4
-            log.info("MTCP on %s:%d", self.mtcp_address[0], self.mtcp_port)
+            log.info("MTCP on %s:%d", self.mtcp_address[0], port)
         self.space = CarriedTerminal(t, self.keys, self.plan, self.agent, HOMEBASE_NODE)
         self.requests = t.requests(self.keys.dtn(EARTH_NODE))
         self.status = t.publisher(self.keys.status(EARTH_NODE))

@@ -28,6 +28,7 @@ CASES = [
     (["-m", "fsw.cli", "launch", "--pass-rate", "0"], "--pass-rate"),
     (["-m", "fsw.cli", "launch", "--pass-length", "90000"], "the passes"),
     (["-m", "fsw.cli", "launch", "--earth-distance-au", "-1"], "--earth-distance-au"),
+    (["-m", "fsw.cli", "launch", "--pass-every", "inf"], "--pass-every"),
     (["-m", "fsw.cli", "earth", "--mtcp-peer", "gs1"], "NODE=HOST:PORT"),
     (["-m", "fsw.cli", "earth", "--mtcp", "host:99999"], "HOST:PORT"),
     (["-m", "fsw.cli", "earth", "--quota", "0"], "--quota"),

@@ -185,8 +185,8 @@ async def test_a_mission_uplinked_from_earth_reaches_its_cobot_is_answered_and_f
         await first(telemetry.subscribe_in_air(), lambda in_air: in_air, 60)
         await first(telemetry.subscribe_landed_state(), lambda s: s == LandedState.ON_GROUND, 120)
         await first(telemetry.subscribe_armed(), lambda armed: not armed, 60)
-    reached = await until_logged(lambda: reached_items(swarm["run_dir"], 1) == [0, 1, 2] or None, 10, "the items reached")
-    assert reached  # take-off, the hop out of the tube and the landing, each MISSION_ITEM_REACHED once
+    # take-off, the hop out of the tube and the landing, each MISSION_ITEM_REACHED once
+    await until_logged(lambda: reached_items(swarm["run_dir"], 1) == [0, 1, 2], 10, "the items reached")
 
 
 def reached_items(run_dir: Path, sysid: int) -> list[int]:
