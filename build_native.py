@@ -64,6 +64,13 @@ MODULES = [
     "fsw/cobot/control/pair.py",
     "fsw/cobot/control/roll.py",
     "fsw/cobot/pair_control.py",
+    "fsw/cobot/approach.py",
+    "fsw/cobot/bay_control.py",
+    "fsw/cobot/sampler.py",
+    "fsw/cobot/sampler_control.py",
+    "fsw/cobot/thermal_control.py",
+    "sim_bridge/thermal.py",
+    "sim_bridge/homebase.py",
 ]
 PACKAGES = ("fsw", "hil", "sim_bridge")  # where the compiled modules live (no other extensions there)
 GROUP = "fsw.native"  # the shared library of the group: fsw/native__mypyc.*.so

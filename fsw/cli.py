@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from fsw.core.cli_args import east_north, keys_from, name_value, non_negative_float, positive_float, sysid
-from fsw.core.keys import DEFAULT_SWARM, MAX_COBOT_ID
+from fsw.core.keys import DEFAULT_SWARM, MAX_BAYS, MAX_COBOT_ID
 from fsw.core.transport import DEFAULT_ENDPOINT
 from fsw.dtn.radio_cl import MISSION_EPOCH_MS
 from fsw.dtn.space_link import add_space_link_args, plan_from, space_link_argv
@@ -20,17 +20,21 @@ from ground.fault import add_parser as add_fault_parser, run as run_fault
 from fsw.launcher import COBOTS_PER_HOST_MIN
 
 
-def _cobot_count(limit: int):
-    """An argparse type: a number of Cobots in 1..limit."""
+def _count(limit: int, what: str):
+    """An argparse type: a number of `what` in 1..limit."""
     def count(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
         if not 1 <= value <= limit:
-            raise argparse.ArgumentTypeError(f"{value} cobots: use 1..{limit}")
+            raise argparse.ArgumentTypeError(f"{value} {what}: use 1..{limit}")
         return value
     return count
+
+
+def _cobot_count(limit: int):
+    return _count(limit, "cobots")
 
 
 def _run_folder(text: str) -> Path:
@@ -59,6 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--battery", type=name_value, action="append", default=[], metavar="SYSID=FRACTION", help="initial state of charge of one Cobot, 0..1 (repeatable)")
     launch.add_argument("--spawn", type=name_value, action="append", default=[], metavar="SYSID=EAST,NORTH",
                         help="where a Cobot starts, metres east and north of the Home-base (default: its row on the pad; repeatable)")
+    launch.add_argument("--bays", type=_count(MAX_BAYS, "bays"), default=4, metavar="N",
+                        help="charging bays round the Home-base (default %(default)s)")
     launch.add_argument("--no-table", action="store_true", help="print plain status lines instead of redrawing a table")
     launch.add_argument("--earth", action="store_true",
                         help="start the Earth ground station too (`shapeshifter earth`): a DTN node across the light time")
@@ -130,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
                             spawns=[f"{k}={v}" for k, v in args.spawn],
                             table=sys.stdout.isatty() and not args.no_table, hosts=args.hosts,
                             process_per_cobot=args.process_per_cobot, first_sysid=args.first_sysid,
-                            join=args.join is not None, space=space_link_argv(args),
+                            join=args.join is not None, space=space_link_argv(args), bays=args.bays,
                             earth=["--mtcp", as_option(args.earth_mtcp)] if args.earth else None)
         return asyncio.run(launcher.run())
     return 2

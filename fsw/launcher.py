@@ -142,7 +142,7 @@ class Launcher:
     def __init__(self, *, cobots: int, speed: float, duration: float | None, run_dir: Path, keys: Keys,
                  router: str, batteries: list[str], table: bool, hosts: int | None = None, spawns: list[str] = (),
                  process_per_cobot: bool = False, first_sysid: int = 1, join: bool = False,
-                 space: list[str] = (), earth: list[str] | None = None):
+                 space: list[str] = (), earth: list[str] | None = None, bays: int = 4):
         self.cobots = cobots
         self.join = join  # hosts only, for the swarm whose router is `router` (on another machine)
         self.speed = speed
@@ -165,8 +165,9 @@ class Launcher:
                 sim_args += ["--battery", b]
             for at in spawns:
                 sim_args += ["--spawn", at]
-            self._add(SIM_NODE, sim_args)
-            self._add(HOMEBASE_NODE, py + ["fsw.homebase", "--cobots", str(cobots)] + list(space) + common)
+            self._add(SIM_NODE, sim_args + ["--param", f"SIM_HB_BAYS={bays}"])  # the bays built and the bays known
+            self._add(HOMEBASE_NODE, py + ["fsw.homebase", "--cobots", str(cobots), "--param", f"SS_HB_BAYS={bays}"]
+                      + list(space) + common)
             if earth is not None:  # the link's other end, on the same plan
                 self._add(EARTH_NODE, py + ["fsw.earth"] + earth + list(space) + common)
         sysids = list(range(first_sysid, first_sysid + cobots))

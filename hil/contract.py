@@ -8,7 +8,9 @@ Hall sensors, the dock's load cell). The vehicle answers with HIL_ACTUATOR_CONTR
 same `time_usec`, which is how the lockstep barrier matches answers to steps: controls 1-4 are
 the motors (negative: spinning backwards, as a reversible ESC runs them), control 9 (index
 PEM_CHANNEL) the docking magnets' power (1 powered: released; 0 holding), as PX4 drives a
-gripper from an auxiliary output.
+gripper from an auxiliary output; control 10 the heater's duty cycle (0..1), control 11 the
+sampler's power (1 while its motor or vacuum runs). While the sampler is powered the step also
+carries SS_GROUND_SENSE, what its tip reads of the ground below.
 Units follow MAVLink on the wire and SI (NED/FRD) in the dataclasses.
 
 The contract is per vehicle; the transport batches it per host process. Sim -> host, one message
@@ -34,6 +36,8 @@ _SENSOR_FIELDS: Final = 0b111 | 0b111000 | 0b111000000 | 0x200 | 0x800 | 0x1000
 ACTUATOR_FLAG_LOCKSTEP: Final[int] = mav.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 NUM_CONTROLS: Final = 16
 PEM_CHANNEL: Final = 8
+HEATER_CHANNEL: Final = 9
+SAMPLER_CHANNEL: Final = 10
 _ARMED: Final[int] = mav.MAV_MODE_FLAG_SAFETY_ARMED
 Vec3 = tuple[float, float, float]
 
@@ -135,6 +139,17 @@ class DockSense:
 
 
 @dataclass(slots=True)
+class GroundSense:
+    """What the sampler's tip reads (SS_GROUND_SENSE): the ground below and how far it is."""
+    distance: float  # m from the stowed tube's tip
+    ground: int  # SS_GROUND
+
+    def __init__(self, distance: float, ground: int) -> None:
+        self.distance = distance
+        self.ground = ground
+
+
+@dataclass(slots=True)
 class SensorStep:
     time_usec: int
     imu: ImuSample
@@ -142,15 +157,18 @@ class SensorStep:
     fix: NavFix | None
     battery: BatteryReading | None
     dock: DockSense | None
+    ground: GroundSense | None
 
     def __init__(self, time_usec: int, imu: ImuSample, truth: TruthState, fix: NavFix | None,
-                 battery: BatteryReading | None, dock: DockSense | None = None) -> None:
+                 battery: BatteryReading | None, dock: DockSense | None = None,
+                 ground: GroundSense | None = None) -> None:
         self.time_usec = time_usec
         self.imu = imu
         self.truth = truth
         self.fix = fix
         self.battery = battery
         self.dock = dock
+        self.ground = ground
 
 
 # The lockstep's messages, read and written straight from and to their wire tuples: a HIL
@@ -172,6 +190,7 @@ HIL_ACTUATORS = WireFormat(mav.MAVLink_hil_actuator_controls_message).require_or
     "time_usec", "flags", "controls", "mode")
 DOCK_SENSE = WireFormat(mav.MAVLink_ss_dock_sense_message).require_order(
     "time_usec", "gap", "lateral", "angle", "joint_force", "partner", "contact", "latched")
+GROUND_SENSE = WireFormat(mav.MAVLink_ss_ground_sense_message).require_order("time_usec", "distance", "ground")
 # The wire tuples as the code reads them, in the order checked above: typed, they unpack into
 # native floats and ints (compiled, a lookup of a field's index by name costs more than the field).
 _SensorWire = tuple[int, float, float, float, float, float, float, float, float, float, float, float, float, float,
@@ -186,6 +205,7 @@ _GPS_ID: Final = HIL_GPS.id
 _BATTERY_ID: Final = BATTERY.id
 _ACTUATORS_ID: Final = HIL_ACTUATORS.id
 _DOCK_ID: Final = DOCK_SENSE.id
+_GROUND_ID: Final = GROUND_SENSE.id
 _BATTERY_VOLTAGE: Final = BATTERY.at["voltages"]  # of the first cell field: the pack's voltage
 _BATTERY_CURRENT: Final = BATTERY.at["current_battery"]
 _BATTERY_TEMPERATURE: Final = BATTERY.at["temperature"]
@@ -219,13 +239,16 @@ def encode_step(codec: Codec, step: SensorStep) -> bytes:
     bat = step.battery
     if bat is not None:
         frames += codec.wire_frame(BATTERY, BATTERY.struct.pack(
-            -1, -1, int(bat.temperature_c * 100), _clamp_u16(bat.voltage_v * 1000), *_UNUSED_CELLS,
+            -1, -1, _clamp_i16(bat.temperature_c * 100), _clamp_u16(bat.voltage_v * 1000), *_UNUSED_CELLS,
             _clamp_i16(bat.current_a * 100), 0, mav.MAV_BATTERY_FUNCTION_ALL, mav.MAV_BATTERY_TYPE_LION, -1, 0, 0,
             *_NO_EXT_CELLS, 0, 0))
     dock = step.dock
     if dock is not None:
         frames += codec.wire_frame(DOCK_SENSE, DOCK_SENSE.struct.pack(
             t, dock.gap, dock.lateral, dock.angle, dock.joint_force, dock.partner, int(dock.contact), dock.latched))
+    tip = step.ground
+    if tip is not None:
+        frames += codec.wire_frame(GROUND_SENSE, GROUND_SENSE.struct.pack(t, tip.distance, tip.ground))
     return frames
 
 
@@ -237,7 +260,7 @@ def step_frames(datagram: bytes) -> dict[int, Frame]:
 def decode_step(datagram: bytes) -> SensorStep | None:
     """The step carried by one datagram, or None when it lacks HIL_SENSOR or ground truth (or they
     disagree on the time). The last frame of each message counts."""
-    sensor = state = gps = bat = dock_frame = None
+    sensor = state = gps = bat = dock_frame = ground_frame = None
     for frame in split_frames(datagram)[0]:
         msg_id = frame.msg_id
         if msg_id == _SENSOR_ID:
@@ -250,6 +273,8 @@ def decode_step(datagram: bytes) -> SensorStep | None:
             bat = frame
         elif msg_id == _DOCK_ID:
             dock_frame = frame
+        elif msg_id == _GROUND_ID:
+            ground_frame = frame
     if sensor is None or state is None:
         return None
     s: _SensorWire = cast(_SensorWire, HIL_SENSOR.values(sensor.payload))
@@ -276,13 +301,31 @@ def decode_step(datagram: bytes) -> SensorStep | None:
         d: _DockWire = cast(_DockWire, DOCK_SENSE.values(dock_frame.payload))
         if d[0] == time_usec:
             dock = DockSense(d[1], d[2], d[3], d[4], d[5], bool(d[6]), d[7])
-    return SensorStep(time_usec, imu, truth, fix, battery, dock)
+    tip = None
+    if ground_frame is not None:
+        g_time, distance, kind = GROUND_SENSE.values(ground_frame.payload)
+        if g_time == time_usec:
+            tip = GroundSense(distance, kind)
+    return SensorStep(time_usec, imu, truth, fix, battery, dock, tip)
 
 
-def encode_actuators(codec: Codec, time_usec: int, controls: list[float], armed: bool, pem_powered: bool = False) -> bytes:
+def actuator_channels(controls: list[float], pem_powered: bool = False, heater: float = 0.0,
+                      sampler: bool = False) -> list[float]:
+    """The NUM_CONTROLS channels of an answer: the motors, then the auxiliary outputs (magnets,
+    heater duty, sampler)."""
     padded = list(controls) + [0.0] * (NUM_CONTROLS - len(controls))
     if pem_powered:
         padded[PEM_CHANNEL] = 1.0
+    padded[HEATER_CHANNEL] = min(max(heater, 0.0), 1.0) if math.isfinite(heater) else 0.0
+    if sampler:
+        padded[SAMPLER_CHANNEL] = 1.0
+    return padded
+
+
+def encode_actuators(codec: Codec, time_usec: int, controls: list[float], armed: bool, pem_powered: bool = False,
+                     heater: float = 0.0, sampler: bool = False) -> bytes:
+    """The answer to a step (HIL_ACTUATOR_CONTROLS)."""
+    padded = actuator_channels(controls, pem_powered, heater, sampler)
     mode = mav.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0
     return codec.wire_frame(HIL_ACTUATORS, HIL_ACTUATORS.struct.pack(time_usec, ACTUATOR_FLAG_LOCKSTEP, *padded, mode))
 

@@ -6,8 +6,8 @@ import argparse
 import logging
 import sys
 
-from fsw.core.cli_args import add_common, east_north, keys_from, name_value, non_negative_float, sysid
-from fsw.core.params import ParamError, ParamStore
+from fsw.core.cli_args import add_common, east_north, keys_from, name_value, non_negative_float, params_from, sysid
+from fsw.core.params import ParamStore
 from fsw.core.runtime import run_stepping_node, setup_logging
 from sim_bridge.params import ALL
 
@@ -28,12 +28,7 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, Param
     keys_from(parser, args)
     if not 0 <= args.await_cobots <= 199:
         parser.error("--await-cobots must be within 0..199")
-    params = ParamStore(ALL)
-    for name, value in args.param:
-        try:
-            params.set(name, float(value))
-        except (ParamError, ValueError) as exc:
-            parser.error(f"--param {name}={value}: {exc}")
+    params = params_from(parser, ALL, args.param)
     soc: dict[int, float] = {}
     for key, value in args.battery:
         try:

@@ -114,7 +114,13 @@ def heater_power(p: ParamStore) -> float:
     return max(0.0, q) / p["SIM_HEATER_EFF"]
 
 
-def avionics_power(p: ParamStore) -> float:
-    """Constant electrical loads of a Cobot (baseline power budget) plus the heater."""
+def electronics_power(p: ParamStore) -> float:
+    """Constant electrical loads of a Cobot (baseline power budget), all dissipated inside it."""
     loads = ("SIM_P_THERMOC", "SIM_P_RADMON", "SIM_P_AUTOPIL", "SIM_P_COMPUTER", "SIM_P_CAMERAS", "SIM_P_RADIO")
-    return sum(p[name] for name in loads) + heater_power(p)
+    return sum(p[name] for name in loads)
+
+
+def avionics_power(p: ParamStore) -> float:
+    """The report's budget: the constant loads plus the heater sized to hold the interior (the
+    simulated Cobot's heater is its thermostat's, `sim_bridge.vehicle`)."""
+    return electronics_power(p) + heater_power(p)

@@ -91,12 +91,24 @@ class Battery:
             self.current = (voc - math.sqrt(disc)) / (2 * self.r) if self.r > 0 else power_w / voc
         self.soc = max(0.0, self.soc - self.current * dt / self.capacity_c)
 
+    def _cv_current(self, voc: float, limits: ChargeLimits) -> float:
+        v_full = self.cells * limits.full_cell_v
+        return (v_full - voc) / self.r if self.r > 0 else (limits.cc_a if voc < v_full else 0.0)
+
+    def charge_need_w(self, limits: ChargeLimits) -> float:
+        """What the charger would take now with no limit on its power: the CC or CV current's."""
+        voc = self.open_circuit_voltage
+        i_cv = self._cv_current(voc, limits)
+        if i_cv < limits.cutoff_a:
+            return 0.0
+        i = min(limits.cc_a, i_cv)
+        return (voc + i * self.r) * i / limits.efficiency
+
     def charge(self, available_w: float, dt: float, limits: ChargeLimits) -> ChargeStep:
         """Charge for `dt` s on what the charger may take (`available_w`, from the Home-base's
         grant): the least of the CC current, the CV current and what that power drives."""
         voc = self.open_circuit_voltage
-        v_full = self.cells * limits.full_cell_v
-        i_cv = (v_full - voc) / self.r if self.r > 0 else (limits.cc_a if voc < v_full else 0.0)
+        i_cv = self._cv_current(voc, limits)
         into_pack = max(0.0, available_w) * limits.efficiency  # W at the pack's terminals: (V_oc + I R) I
         i_power = (math.sqrt(voc * voc + 4 * self.r * into_pack) - voc) / (2 * self.r) if self.r > 0 else into_pack / voc
         full = i_cv < limits.cutoff_a

@@ -7,7 +7,9 @@ SIM_RADIO_PERIOD the propagation table of t_k on `sim/links` (each radio node's 
 `sim/links/<node>`); apply each Cobot's motor commands as its answer to t_k arrives, until every
 barrier member (a Cobot, whichever host runs it) has answered (or the barrier's deadline passes,
 dropping the silent ones with their motors cut); let the docking faces pull, latch or part
-(`sim_bridge/docking.py`); advance pybullet by dt. The simulator's work
+(`sim_bridge/docking.py`), each Home-base bay's plate among the faces; feed each Cobot latched
+in a bay from its charger, on the grant the Home-base last sent (`hb/chargers`), and publish
+what the chargers measure on `sim/bays` at BAYS_HZ; advance pybullet by dt. The simulator's work
 that needs no answer is done while it would otherwise wait: the step's critical path is the
 sensing, the hosts' step, the last answers and pybullet. `speed` paces simulation time against
 wall time (0 = as fast as possible). Presence tokens `hosted/<host>/cobot-<sysid>` spawn vehicles
@@ -27,7 +29,7 @@ import time
 
 from fsw.core.geo import GeoOrigin
 from fsw.core.keys import HOMEBASE_SYSID, SIM_NODE, SIM_SYSID, Keys, radio_node_name, sysid_of_cobot_node
-from fsw.core.mavlink import Codec, mav
+from fsw.core.mavlink import Codec, DatagramParser, mav
 from fsw.core.node_status import encode_status
 from fsw.core.params import ParamStore
 from fsw.core.runtime import settle_heap
@@ -36,6 +38,7 @@ from hil.barrier import LockstepBarrier
 from hil.contract import actuator_answers, encode_batch, encode_step
 from hil.link import SimLinks
 from sim_bridge.airframe import Airframe
+from sim_bridge.homebase import Bay, build_homebase
 from sim_bridge.radio_links import RadioLinks
 from sim_bridge.radio_model import RadioModel, encode_link_frames, node_shares
 from sim_bridge.scene import build_scene
@@ -48,6 +51,7 @@ SPAWN_SPACING_M = 2.0
 SPAWN_COLUMNS = 8
 SPAWN_NORTH_M = 5.0
 SPAWN_ROWS_PER_SIDE = 8  # 5..19 m from the Home-base: inside the default pad's flat square (21 m half side)
+BAYS_EVERY = 25  # steps between SS_BAY_SENSE reports: 10 Hz at 250 Hz
 START_TIMEOUT_S = 60.0  # wall seconds to wait for the awaited Cobots (`--await-cobots`) before starting without them
 
 
@@ -94,6 +98,13 @@ class SimBridge:
         self.barrier = LockstepBarrier(params["SIM_LOCK_TMO"])
         self.vehicles: dict[int, SimVehicle] = {}
         self.docking = scene.docking
+        half_height = self.airframe.size[2] / 2
+        self.bays: list[Bay] = build_homebase(self.world, self.terrain, int(params["SIM_HB_BAYS"]), params["SIM_HB_BAY_R"],
+                                              half_height)
+        self.plates = {bay.partner_id: bay.plate for bay in self.bays}
+        self.ground = scene.ground
+        self.grant_parser = DatagramParser()  # SS_BAY_CHARGE from the Home-base; anything else is counted and dropped
+        self._grants: Inbox | None = None
         self.present: dict[int, str] = {}  # Cobot whose presence token is up -> its host
         self.host_of: dict[int, str] = {}  # Cobot in the lockstep (present, its host linked) -> its host
         self.links = SimLinks(self._on_actuator, self._on_link, (listen_host(transport.endpoint), 0))
@@ -150,11 +161,53 @@ class SimBridge:
         self.vehicles[sysid].cut_motors()
         log.warning("cobot %d %s: removed from the barrier, motors cut", sysid, why)
 
+    # --- the Home-base's bays -------------------------------------------------------------------
+    def _step_bays(self) -> None:
+        """Before the vehicles' power step: which Cobot is latched on each plate, and its grant."""
+        if self._grants is not None:
+            for payload in self._grants.drain():
+                self._on_grants(payload)
+        latched = {b: a for a, b in self.docking.joints if b in self.plates}
+        for bay in self.bays:
+            cobot = latched.get(bay.partner_id, 0)
+            if cobot != bay.cobot:
+                previous = self.vehicles.get(bay.cobot)
+                if previous is not None:
+                    previous.bay = None
+                bay.latch(cobot)
+                log.info("bay %d: %s", bay.pose.bay, f"cobot {cobot} latched, contacts closed" if cobot else "contacts open")
+                if cobot:
+                    self.vehicles[cobot].bay = bay
+            bay.granted_now = bay.grant(self.time_usec)
+
+    def _on_grants(self, payload: bytes) -> None:
+        for msg in self.grant_parser.parse(payload):
+            bay = msg.bay if msg.get_msgId() == mav.MAVLINK_MSG_ID_SS_BAY_CHARGE else 0
+            if not 1 <= bay <= len(self.bays) or not msg.granted >= 0.0:
+                self.dropped += 1
+                continue
+            target = self.bays[bay - 1]
+            target.granted_w, target.granted_at_us = min(msg.granted, 1e4), self.time_usec
+
+    def _bay_frames(self) -> bytes:
+        """SS_BAY_SENSE of every bay: what its charger measures."""
+        frames = []
+        for bay in self.bays:
+            flow, vehicle = bay.flow, self.vehicles.get(bay.cobot)
+            closed = bay.cobot != 0 and vehicle is not None
+            voltage = vehicle.battery.voltage if closed else float("nan")
+            current = -vehicle.battery.current if closed else 0.0
+            power, wanted = (flow.input_w, flow.wanted_w) if closed and flow is not None else (0.0, 0.0)
+            frames.append(self.codec.encode(self.codec.mav.ss_bay_sense_encode(
+                self.time_usec, voltage, current, power, wanted, bay.books.taken, bay.pose.bay, bay.cobot, int(bay.full))))
+        return b"".join(frames)
+
     def _spawn(self, sysid: int) -> None:
         east, north = self.spawn_at.get(sysid) or spawn_point(sysid)
         z = self.terrain.height_at(east, north) + self.airframe.size[2] / 2 + 0.01
         soc = self.initial_soc.get(sysid, 1.0)
-        self.vehicles[sysid] = SimVehicle(sysid, self.world, self.airframe, self.p, self.origin, (east, north, z), soc)
+        self.vehicles[sysid] = SimVehicle(sysid, self.world, self.airframe, self.p, self.origin, (east, north, z), soc,
+                                          self.ground)
         log.info("spawned cobot %d at E %.1f N %.1f (battery %.0f %%)", sysid, east, north, soc * 100)
 
     def _on_actuator(self, host: str, payload: bytes) -> None:
@@ -185,6 +238,8 @@ class SimBridge:
         clock = t.publisher(self.keys.clock)
         links = t.publisher(self.keys.sim_links)
         status = t.publisher(self.keys.status(SIM_NODE))
+        bays = t.publisher(self.keys.sim_bays)
+        self._grants = t.inbox(self.keys.hb_chargers)
         next_status = 0.0
         step = 0
         try:
@@ -196,14 +251,17 @@ class SimBridge:
                 if self.duration is not None and sim_t >= self.duration:
                     log.info("duration %.1f s reached", self.duration)
                     break
+                self._step_bays()
                 self._lockstep(links)
                 for sysid, vehicle in self.vehicles.items():
                     if sysid not in self._applied:
                         vehicle.apply_controls(self.dt)
-                self.docking.step(self.vehicles)
+                self.docking.step({**self.vehicles, **self.plates})
                 self.world.step()
                 step += 1
                 self.time_usec = step * self.dt_usec
+                if self.bays and step % BAYS_EVERY == 0:
+                    bays.put(self._bay_frames())
                 if step % CLOCK_DIVIDER == 0:
                     clock.put(self.codec.encode(self.codec.mav.system_time_encode(0, self.time_usec // 1000)))
                 now = time.monotonic()

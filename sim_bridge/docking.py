@@ -10,6 +10,10 @@ is read every step and the joint opens when a pull exceeds the engaged magnets' 
 exceeds the funnels', or at once when the magnets are powered. A joint that opened under load
 latches again only after the faces have parted by REARM_GAP_M.
 
+A Home-base bay's steel plate (`sim_bridge.homebase.BayPlate`) is a face like a Cobot's that
+never moves and is never powered: a Cobot's magnets latch on it as on a partner, and the joint
+holds it to the lander (no rolling pair, no shared drag).
+
 Candidate pairs are the vehicles whose centres are within CANDIDATE_M, found every
 CANDIDATE_EVERY steps (at 3 m/s a Cobot moves 0.3 m between two searches): a swarm whose Cobots
 keep apart costs one search per tenth of a second.
@@ -50,6 +54,7 @@ class Docker(Protocol):
     pem_powered: bool
     dock: DockSense | None
     partner: "Docker | None"  # the vehicle it is docked to (the pair's drag is computed on both)
+    fixed: bool  # a bay's plate: it never moves, and a Cobot latched on it is no rolling pair
 
 
 @dataclass
@@ -128,7 +133,7 @@ class Docking:
             self.candidates = _near_pairs({k: v.state[0] for k, v in vehicles.items()}, CANDIDATE_M)
             for (a, _), joint in self.joints.items():  # the ground under a rolling pair
                 parent = vehicles.get(a)
-                if parent is not None:
+                if parent is not None and joint.a.partner is not None:
                     self._roll_bodies(joint, parent.state[0])
         self._steps += 1
         self.sense = {}
@@ -187,8 +192,9 @@ class Docking:
             self.world.apply(body_a, fa.centre, (-f[0], -f[1], -f[2]), (0.0, 0.0, 0.0))
         if holding and pair not in self.unarmed and seated(g.lateral, g.angle, g.gap, self.spec):
             self.joints[pair] = Joint(self.world.fix(body_a, body_b), va, vb)
-            va.partner, vb.partner = vb, va
-            self._roll_bodies(self.joints[pair], fa.centre)
+            if not (va.fixed or vb.fixed):
+                va.partner, vb.partner = vb, va
+                self._roll_bodies(self.joints[pair], fa.centre)
             self._record(a, b, g, 0.0, dock.engaged)
         else:
             self._record(a, b, g, math.nan, 0)
@@ -216,9 +222,10 @@ class Docking:
         joint = self.joints.pop(pair, None)
         if joint is not None:
             self.world.unfix(joint.constraint)
-            joint.a.partner = joint.b.partner = None
-            for v in (joint.a, joint.b):
-                self.world.set_rolling_resistance(v.body, 0.0, self.radius)
+            if joint.a.partner is not None:
+                joint.a.partner = joint.b.partner = None
+                for v in (joint.a, joint.b):
+                    self.world.set_rolling_resistance(v.body, 0.0, self.radius)
 
     def _roll_bodies(self, joint: Joint, position: Vec) -> None:
         c_rr = self.c_rr_at(position)

@@ -7,7 +7,9 @@ energy) are computed from these in `airframe.py` and `battery.py`, never written
 
 from __future__ import annotations
 
+from fsw.core.keys import MAX_BAYS
 from fsw.core.params import ParamSpec, fparam, iparam
+from sim_bridge import thermal
 
 TITAN = [
     # "Energy-efficiency analysis on Titan via simulations"
@@ -71,6 +73,8 @@ AIRFRAME = [
     fparam("SIM_INS_THICK", 0.01, 0.001, 0.5, "m", "Aerogel thickness"),
     fparam("SIM_T_INSIDE", 273.15, 200.0, 350.0, "K", "Interior temperature kept by the heater"),
     fparam("SIM_HEATER_EFF", 0.95, 0.05, 1.0, "", "Heater efficiency"),
+    fparam("SIM_HEATER_MAX", 15.0, 0.0, 100.0, "W", "Heater's electrical power at full duty"),
+    fparam("SIM_SMP_W", 1.0, 0.0, 20.0, "W", "Sampler's power while its motor or vacuum runs (report: 1 W)"),
 ]
 
 SENSORS = [
@@ -117,4 +121,15 @@ RADIO = [
     fparam("SIM_RADIO_HB_H", 1.5, 0.0, 50.0, "m", "Height of the Home-base antenna above the ground"),
 ]
 
-ALL: list[ParamSpec] = TITAN + AIRFRAME + SENSORS + LOCKSTEP + CAVE + RADIO
+# The Home-base's bays and their chargers (sim_bridge/homebase.py)
+HOMEBASE = [
+    iparam("SIM_HB_BAYS", 4, 0, MAX_BAYS, "", "Home-base: charging bays round the lander"),
+    fparam("SIM_HB_BAY_R", 1.6, 1.0, 10.0, "m", "Home-base: the bays' distance from the lander's centre"),
+    fparam("SIM_HB_BAY_T", 293.15, 94.0, 350.0, "K", "Home-base: the lander's interior, the warm end of a bay's heat path"),
+    fparam("SIM_CHG_CC_A", 2.2, 0.01, 20.0, "A", "Bay charger: constant current (1 C of the Cobot's pack)"),
+    fparam("SIM_CHG_CUT_A", 0.22, 0.001, 5.0, "A", "Bay charger: the cut-off current that ends a charge (C/10)"),
+    fparam("SIM_CHG_CELL_V", 4.18, 3.5, 4.4, "V", "Bay charger: the cell voltage held in the constant-voltage phase"),
+    fparam("SIM_CHG_EFF", 0.9, 0.3, 1.0, "", "Bay charger: efficiency, output over input"),
+]
+
+ALL: list[ParamSpec] = TITAN + AIRFRAME + SENSORS + LOCKSTEP + CAVE + RADIO + thermal.PARAMS + HOMEBASE

@@ -1,5 +1,5 @@
-"""The Titan scene the SIM_* parameters declare: terrain, the pybullet world, the lava tube and
-the docking model of the Cobots' faces.
+"""The Titan scene the SIM_* parameters declare: terrain, the pybullet world, the lava tube, the
+docking model of the Cobots' faces and the ground map.
 
 The terrain grid grows beyond its default when the tube (plus a margin of ground) does not fit
 on it, and stays flat (ground level) under the tube as on the pad. Growth costs start-up time:
@@ -14,6 +14,7 @@ from typing import Callable, Mapping
 
 from sim_bridge.cave import Cave
 from sim_bridge.docking import Docking
+from sim_bridge.ground_map import GroundMap
 from sim_bridge.pem import PemSpec
 from sim_bridge.terrain import DEFAULT_SIZE_M, Terrain
 from sim_bridge.world import World
@@ -27,6 +28,7 @@ class Scene:
     world: World
     cave: Cave | None
     docking: Docking  # the Cobots' docking faces in this world
+    ground: GroundMap  # what the ground is where (the sampler's sites)
 
 
 def terrain_size(cave: Cave | None) -> float:
@@ -52,4 +54,4 @@ def build_scene(params: Mapping[str, float], dt: float) -> Scene:
         world.add_tunnel(cave)
     docking = Docking(world, PemSpec(), params["SIM_SIZE_Z"] / 2, dt, rolling_resistance(params, terrain),
                       params["SIM_SIZE_Y"] / 2)
-    return Scene(terrain, world, cave, docking)
+    return Scene(terrain, world, cave, docking, GroundMap(terrain, cave, int(params["SIM_SEED"])))

@@ -95,6 +95,10 @@ class World:
                                      for lo, hi in self._tunnel_boxes)
         return bodies
 
+    def add_plate(self, size: Vec, position: Vec, yaw: float) -> int:
+        """A static box on the ground (the lander, a bay's plate), with the ground's friction."""
+        return self._as_ground(self._box(0.0, size, position, yaw))
+
     def add_box(self, mass: float, size: Vec, position: Vec, friction: float) -> int:
         p = self._p
         body = self._box(mass, size, position)

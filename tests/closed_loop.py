@@ -10,6 +10,7 @@ from fsw.core.geo import SOTRA_PATERA
 from fsw.core.params import ParamStore
 from fsw.cobot.flight import FlightSoftware
 from fsw.cobot.params import ALL as FSW_PARAMS
+from hil.contract import actuator_channels
 from sim_bridge.airframe import Airframe
 from sim_bridge.params import ALL as SIM_PARAMS
 from sim_bridge.scene import build_scene
@@ -48,7 +49,8 @@ class ClosedLoop(Stepping):
         self.scene = build_scene(p, self.dt_usec * 1e-6)
         self.world = self.scene.world
         af = Airframe.from_params(p)
-        self.vehicle = SimVehicle(1, self.world, af, p, SOTRA_PATERA, (0.0, 5.0, af.size[2] / 2 + 0.01), soc)
+        self.vehicle = SimVehicle(1, self.world, af, p, SOTRA_PATERA, (0.0, 5.0, af.size[2] / 2 + 0.01), soc,
+                                  self.scene.ground)
         self.messages: list[tuple[int, str]] = []
         self.fsw = FlightSoftware(self.fsw_params, lambda sev, text: self.messages.append((sev, text)))
         self.time_usec = 0
@@ -59,7 +61,9 @@ class ClosedLoop(Stepping):
         if self.sensed is not None:
             self.sensed.append(step)
         controls, armed = self.fsw.step(step)
-        self.vehicle.set_controls(controls, armed)
+        fsw = self.fsw
+        self.vehicle.set_controls(actuator_channels(controls, fsw.magnets_powered(), fsw.heater_duty(), fsw.sampler.powered),
+                                  armed)
         self.vehicle.apply_controls(self.dt_usec * 1e-6)
         self.world.step()
         self.time_usec += self.dt_usec

@@ -19,7 +19,7 @@ from fsw.cobot.docking import ACTIVE_TABLE, BASE_TABLE, DockRole, DockState
 from fsw.cobot.flight import FlightSoftware
 from fsw.cobot.mavlink_endpoint import MavlinkEndpoint
 from fsw.cobot.params import ALL as FSW_PARAMS
-from hil.contract import PEM_CHANNEL
+from hil.contract import actuator_channels
 from sim_bridge.airframe import Airframe
 from sim_bridge.params import ALL as SIM_PARAMS
 from sim_bridge.scene import build_scene
@@ -37,7 +37,7 @@ class Cobot:
             self.params.set(name, value)
         af = loop.airframe
         self.vehicle = SimVehicle(sysid, loop.world, af, loop.sim_params, SOTRA_PATERA,
-                                  (spawn[0], spawn[1], af.size[2] / 2 + 0.01), 1.0)
+                                  (spawn[0], spawn[1], af.size[2] / 2 + 0.01), 1.0, loop.ground)
         self.texts: list[tuple[int, str]] = []  # every STATUSTEXT it sent
         self.to_ground: list[bytes] = []
         self.fsw = FlightSoftware(self.params, lambda severity, text: self.endpoint.statustext(severity, text),
@@ -68,7 +68,7 @@ class PairLoop(Stepping):
         p = self.sim_params
         self.dt_usec = int(1e6 / p["SIM_RATE"])
         scene = build_scene(p, self.dt_usec * 1e-6)
-        self.world, self.docking = scene.world, scene.docking
+        self.world, self.docking, self.ground = scene.world, scene.docking, scene.ground
         self.airframe = Airframe.from_params(p)
         self.cobots = {1: Cobot(1, self, (0.0, 5.0)), 2: Cobot(2, self, (2.0, 5.0))}
         self.gcs = Codec(*GCS)
@@ -89,9 +89,8 @@ class PairLoop(Stepping):
         dt = self.dt_usec * 1e-6
         for c in self.cobots.values():
             controls, armed = c.fsw.step(c.vehicle.sense(self.time_usec, dt))
-            padded = list(controls) + [0.0] * (PEM_CHANNEL + 1 - len(controls))
-            padded[PEM_CHANNEL] = 1.0 if c.fsw.magnets_powered() else 0.0
-            c.vehicle.set_controls(padded, armed)
+            f = c.fsw
+            c.vehicle.set_controls(actuator_channels(controls, f.magnets_powered(), f.heater_duty(), f.sampler.powered), armed)
             c.vehicle.apply_controls(dt)
         self.docking.step({k: c.vehicle for k, c in self.cobots.items()})
         self.world.step()

@@ -14,7 +14,7 @@ from enum import Enum
 
 from fsw.core.bus import Topic
 from fsw.core.fsm import StateMachine
-from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_TEMPORARILY_REJECTED, RESULT_UNSUPPORTED
+from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_TEMPORARILY_REJECTED, RESULT_UNSUPPORTED, Answer
 from fsw.core.params import ParamSpec, ParamStore, fparam
 from fsw.cobot.failsafe import Action, Failsafe, Flags
 from fsw.cobot.topics import Battery, NavState, VehicleStatus
@@ -142,16 +142,6 @@ class Conditions:
     battery: Battery | None = None
 
 
-@dataclass
-class Answer:
-    result: int
-    reason: str = ""
-
-    @property
-    def ok(self) -> bool:
-        return self.result == RESULT_ACCEPTED
-
-
 class Commander:
     """Arming, the user's intended mode, and the mode actually flown (the failsafe may override)."""
 
@@ -206,6 +196,8 @@ class Commander:
             return "no battery data"
         if b.remaining < self.p["BAT_LOW_THR"]:
             return f"low battery ({b.remaining * 100:.0f}% < {self.p['BAT_LOW_THR'] * 100:.0f}%)"
+        if self.flags.too_cold and self.p["SS_COLD_ACT"] > 1:
+            return f"too cold (below {self.p['SS_COLD_TEMP']:g} C)"
         if self.intended not in ARMABLE_MODES:
             return f"mode {self.intended.name} is not armable"
         if self.failsafe.decision.takes_control:

@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, RESULT_UNSUPPORTED, mav
-from fsw.cobot.commander import FORCE_MAGIC, Answer
+from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, RESULT_UNSUPPORTED, Answer, command_params, mav
+from fsw.cobot.commander import FORCE_MAGIC
 from fsw.cobot.flight import FlightSoftware
 from fsw.cobot.mission_protocol import MissionProtocol
 from fsw.cobot.telemetry import Telemetry
@@ -31,11 +31,8 @@ class Command:
 
 def command_of(msg) -> Command:
     source = (msg.get_srcSystem(), msg.get_srcComponent())
-    if msg.get_msgId() == mav.MAVLINK_MSG_ID_COMMAND_INT:
-        return Command(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.x * 1e-7, msg.y * 1e-7, msg.z),
-                       msg.frame, source)
-    return Command(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7),
-                   mav.MAV_FRAME_GLOBAL, source)
+    frame = msg.frame if msg.get_msgId() == mav.MAVLINK_MSG_ID_COMMAND_INT else mav.MAV_FRAME_GLOBAL
+    return Command(msg.command, command_params(msg), frame, source)
 
 
 def nav_state_of(main_mode: int, sub_mode: int) -> NavState | None:
@@ -64,7 +61,9 @@ class CommandHandler:
             mav.MAV_CMD_SS_COMM_CHAIN: self._comm_chain,
             mav.MAV_CMD_SS_DOCK: lambda c: self.fsw.docking.dock(c.params[0], c.params[1], c.source[0], c.source,
                                                                  self.fsw.now),
-            mav.MAV_CMD_SS_UNDOCK: lambda c: self.fsw.docking.undock(c.source[0], self.fsw.now),
+            mav.MAV_CMD_SS_UNDOCK: self._undock,
+            mav.MAV_CMD_SS_GO_BAY: lambda c: self.fsw.bays.go(c.params[0], self.fsw.now),
+            mav.MAV_CMD_SS_SAMPLE: lambda c: self.fsw.sampler.command(c.params[0], self.fsw.now),
             mav.MAV_CMD_DO_PAUSE_CONTINUE: self._pause_continue,
             mav.MAV_CMD_MISSION_START: self._mission_start,
             mav.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_mission_current,
@@ -81,6 +80,11 @@ class CommandHandler:
         if handler is None:
             return Answer(RESULT_UNSUPPORTED)
         return handler(c)
+
+    def _undock(self, c: Command) -> Answer:
+        """From a bay's plate (the bay module's), or from a partner (the docking module's)."""
+        left = self.fsw.bays.leave(self.fsw.now)
+        return left if left is not None else self.fsw.docking.undock(c.source[0], self.fsw.now)
 
     def _mode(self, target: NavState) -> Answer:
         return self.fsw.commander.request_mode(target)

@@ -27,11 +27,12 @@ from typing import Callable
 from fsw.core.geo import GeoOrigin
 from fsw.core.keys import is_cobot
 from fsw.core.mavlink import (
-    RESULT_ACCEPTED, RESULT_DENIED, RESULT_FAILED, RESULT_IN_PROGRESS, RESULT_TEMPORARILY_REJECTED, mav,
+    RESULT_ACCEPTED, RESULT_DENIED, RESULT_FAILED, RESULT_IN_PROGRESS, RESULT_TEMPORARILY_REJECTED, Answer, mav,
 )
 from fsw.core.params import ParamSpec, ParamStore, fparam
 from fsw.core.schedule import Module
-from fsw.cobot.commander import PAIR_MODES, Answer, Commander
+from fsw.cobot.approach import Approach, angle, face_heading
+from fsw.cobot.commander import PAIR_MODES, Commander
 from fsw.cobot.control.allocation import rotors
 from fsw.cobot.control.turtle import ON_ITS_BACK, UPRIGHT, Turtle
 from fsw.cobot.docking import DockEvent, Docking, DockRole, DockState
@@ -114,7 +115,7 @@ class DockControl(Module):
         self._descent_z = 0.0  # the active: the descending setpoint (down)
         self._lift_z = 0.0  # the active: the lift test's setpoint (down)
         self._turtle_out: list[float] | None = None
-        self._carrot: tuple[float, float, float] | None = None  # the moving setpoint of the approach
+        self._approach = Approach(params)  # the moving setpoint of the approach
         self._dt = 0.02
         self._was_docked = False
         self._leftover = False  # a dock a failed attempt left latched: released before anything moves
@@ -301,7 +302,7 @@ class DockControl(Module):
 
     def _stop_flying(self) -> None:
         """The manoeuvre ended: the flying Cobot holds where it is."""
-        self._carrot = None
+        self._approach.reset()
         if self.bus.dock_setpoint.latest is not None:
             self.bus.dock_setpoint.publish(None)
 
@@ -343,7 +344,7 @@ class DockControl(Module):
             elif st is S.ALIGN:
                 self._go(xy, above, yaw)
                 still = math.hypot(state.vel[0], state.vel[1]) < ALIGN_SPEED and abs(state.vel[2]) < ALIGN_SPEED
-                aligned = (math.dist(state.pos[:2], xy) < ALIGN_XY_M and abs(_angle(state.yaw - yaw)) < ALIGN_YAW
+                aligned = (math.dist(state.pos[:2], xy) < ALIGN_XY_M and abs(angle(state.yaw - yaw)) < ALIGN_YAW
                            and abs(state.pos[2] - above) < AT_POINT_M and still and p.state is S.WAIT_PARTNER
                            and p.landed)
                 if self._held(aligned, now, ALIGNED_FOR_S):
@@ -396,27 +397,14 @@ class DockControl(Module):
         north, east, up = GeoOrigin(home.lat, home.lon, home.alt).to_local(p.lat, p.lon, p.alt)
         xy = (home.pos[0] + north, home.pos[1] + east)
         face_z = home.pos[2] - up - self.p["SS_DOCK_FACE_H"]  # the base lies face up
-        yaw = p.heading if abs(_angle(state.yaw - p.heading)) <= math.pi / 2 else _angle(p.heading + math.pi)
+        yaw = face_heading(state.yaw, p.heading)
         return xy, face_z, yaw
 
     def _go(self, xy: tuple[float, float], z: float, yaw: float, descent: float = 0.0) -> None:
-        """Fly toward a point: the setpoint moves there at SS_DOCK_XY_V at most, with that velocity
-        as feed-forward (a step the size of the approach would overshoot by a metre on Titan's
-        gentle position gains, a tenth of a metre at the partner's face)."""
-        carrot = self._carrot
-        if carrot is None:
-            state = self.bus.vehicle_state.latest
-            assert state is not None, "checked by update"
-            carrot = state.pos
-        step = self.p["SS_DOCK_XY_V"] * self._dt
-        dx, dy, dz = xy[0] - carrot[0], xy[1] - carrot[1], z - carrot[2]
-        far = math.hypot(dx, dy)
-        k = min(1.0, step / far) if far > 0.0 else 1.0
-        down = max(-step, min(dz, step)) if descent == 0.0 else dz
-        self._carrot = (carrot[0] + k * dx, carrot[1] + k * dy, carrot[2] + down)
-        v = self.p["SS_DOCK_XY_V"] if k < 1.0 else 0.0
-        vel = (v * dx / far if far > 0.0 else 0.0, v * dy / far if far > 0.0 else 0.0, descent)
-        self.bus.dock_setpoint.publish(PositionSetpoint(self._carrot, vel, yaw))
+        """Fly toward a point (`fsw.cobot.approach`)."""
+        state = self.bus.vehicle_state.latest
+        assert state is not None, "checked by update"
+        self.bus.dock_setpoint.publish(self._approach.toward(state.pos, xy, z, yaw, self._dt, descent))
 
     # --- the base -----------------------------------------------------------------------------------
     def _lie(self, st: DockState, state: VehicleState, sense: DockSense | None, now: int) -> None:
@@ -478,6 +466,3 @@ class DockControl(Module):
         req.next_send = now + int(REQUEST_EVERY_S * 1e6)
         self.send_command(self.machine.partner, req.command, float(self.sysid), req.role)
 
-
-def _angle(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi

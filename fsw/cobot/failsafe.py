@@ -1,6 +1,7 @@
 """Failsafes as PX4's commander defines them (src/modules/commander/failsafe/failsafe.cpp).
 
-Each condition (data link lost, manual control lost, battery levels, geofence, failure detector)
+Each condition (data link lost, manual control lost, battery levels, geofence, failure detector,
+too cold: `fsw.cobot.thermal_control`)
 maps through its parameter to an action. Conditions trigger on their rising edge and the action
 then stays latched until its clear condition (mode change, disarm, condition gone, never). Mode
 fallbacks (offboard signal lost, the intended mode can no longer run) are level-triggered and
@@ -73,6 +74,9 @@ GEOFENCE_OPTIONS: dict[int, Option] = {
     5: Option(Action.LAND),
 }
 
+# SS_COLD_ACT: COM_WIND_MAX_ACT's values, which are GF_ACTION's (none, warn, hold, return, terminate, land)
+COLD_OPTIONS = GEOFENCE_OPTIONS
+
 # COM_ACT_FAIL_ACT (actuator_failure_failsafe_mode)
 MOTOR_FAILURE_OPTIONS: dict[int, Option] = {
     0: Option(Action.WARN),
@@ -139,6 +143,7 @@ class Flags:
     geofence_breached: bool = False
     fd_critical_failure: bool = False
     fd_motor_failure: bool = False
+    too_cold: bool = False
 
 
 @dataclass
@@ -227,6 +232,7 @@ class Failsafe:
             self._edge("data link lost", flags.gcs_connection_lost, LINK_LOSS_OPTIONS[int(p["NAV_DLL_ACT"])])
         self._edge("geofence breached", flags.geofence_breached, GEOFENCE_OPTIONS[int(p["GF_ACTION"])])
         self._edge("motor failure", flags.fd_motor_failure, MOTOR_FAILURE_OPTIONS[int(p["COM_ACT_FAIL_ACT"])])
+        self._edge("too cold", flags.too_cold, COLD_OPTIONS[int(p["SS_COLD_ACT"])])
         spoolup = now < self._armed_at + p["COM_SPOOLUP_TIME"] * 1e6 + 3e6
         if spoolup:
             critical = Option(Action.DISARM, takeover=False)

@@ -19,9 +19,8 @@ from dataclasses import is_dataclass, replace
 from typing import cast
 
 from fsw.core.geo import GeoOrigin
-from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, RESULT_UNSUPPORTED, mav
+from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, RESULT_UNSUPPORTED, mav, Answer
 from fsw.core.params import ParamSpec, ParamStore, iparam
-from fsw.cobot.commander import Answer
 from hil.contract import G_EARTH, SensorStep
 
 GYRO = mav.FAILURE_UNIT_SENSOR_GYRO
@@ -33,6 +32,8 @@ BATTERY = mav.FAILURE_UNIT_SYSTEM_BATTERY
 MOTOR = mav.FAILURE_UNIT_SYSTEM_MOTOR
 MAVLINK_SIGNAL = mav.FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL
 DOCK_LATCH = mav.FAILURE_UNIT_SS_DOCK_LATCH  # the dialect's unit: the docking magnets
+SAMPLER_TUBE = mav.FAILURE_UNIT_SS_SAMPLER_TUBE  # the dialect's: the sampler's tube motor
+SAMPLER_SEAL = mav.FAILURE_UNIT_SS_SAMPLER_SEAL  # the dialect's: the sampler's tip seal
 
 OK = mav.FAILURE_TYPE_OK
 OFF = mav.FAILURE_TYPE_OFF
@@ -57,6 +58,8 @@ SUPPORTED: dict[int, frozenset[int]] = {
     MOTOR: frozenset({OFF, STUCK}),
     MAVLINK_SIGNAL: frozenset({OFF}),
     DOCK_LATCH: frozenset({OFF, STUCK}),  # OFF: the magnets never hold (powered); STUCK: they never let go
+    SAMPLER_TUBE: frozenset({STUCK}),  # the tube jams where it is
+    SAMPLER_SEAL: frozenset({OFF}),  # the tip seal does not close
 }
 
 SLOW_DIVIDER = 5  # a slow sensor delivers one sample in five: IMU at 50 Hz, the fix at 2 Hz
@@ -139,6 +142,10 @@ class FailureInjector:
             which = f" {instance}" if unit == MOTOR else ""
             out.append(f"{_name('FAILURE_UNIT', unit)}{which} {_name('FAILURE_TYPE', kind)}")
         return out
+
+    def failure_of(self, unit: int) -> int | None:
+        """The FAILURE_TYPE injected on a single-instance unit (the sampler's), None when healthy."""
+        return self._failures.get((unit, 1))
 
     @property
     def mavlink_signal_off(self) -> bool:

@@ -17,6 +17,7 @@ from fsw.core.bus import Topic
 from fsw.core.params import ParamStore
 from fsw.core.schedule import Module, Schedule
 from fsw.cobot.commander import Commander
+from fsw.cobot.bay_control import BayControl, BayState
 from fsw.cobot.dock_control import DockControl
 from fsw.cobot.estimator import Estimator
 from fsw.cobot.failure_detector import FailureDetector
@@ -30,13 +31,16 @@ from fsw.cobot.modules import (
 )
 from fsw.cobot.offboard import OffboardInput
 from fsw.cobot.pair_control import PairControl
+from fsw.cobot.sampler_control import SamplerControl
 from fsw.cobot.power import BatteryEstimator
+from fsw.cobot.thermal_control import ThermalControl
 from fsw.cobot.topics import CobotBus, Home, VehicleState
 from hil.contract import SensorStep
 
 HIL_RATE_HZ = 250
 COMMANDER_DIVIDER = 5  # 50 Hz; a request between steps refreshes the commander's conditions at once
 POSITION_DIVIDER = 5  # 50 Hz, as the flight modes that feed it
+THERMAL_DIVIDER = 25  # 10 Hz: the thermal time constants are hours
 
 
 class FlightSoftware:
@@ -54,6 +58,11 @@ class FlightSoftware:
         self.sensor_input = SensorInjection(bus, self.injector)
         self.commander_module = CommanderModule(bus, params, self.commander, self.manual, self.offboard)
         self.docking = DockControl(bus, params, sysid, self.commander, statustext)
+        self.bays = BayControl(bus, params, sysid, self.commander, statustext)
+        self.sampler = SamplerControl(bus, params, sysid, self.injector, lambda: self.bays.state is BayState.IN_BAY,
+                                      statustext)
+        self.bays.sample_to_hand = self.sampler.held
+        self.bays.handed_over = self.sampler.handed_over
         self.modes = FlightModes(bus, params, self.commander, self.manual, self.offboard, statustext)
         self.navigator = self.modes.navigator
         self.position = PositionControl(bus, params)
@@ -67,8 +76,11 @@ class FlightSoftware:
             (self.sensor_input, 1),
             (EstimatorModule(bus, self.estimator), 1),
             (BatteryModule(bus, BatteryEstimator(params)), 1),
+            (ThermalControl(bus, params), THERMAL_DIVIDER),
             (self.commander_module, COMMANDER_DIVIDER),
             (self.docking, POSITION_DIVIDER),
+            (self.bays, POSITION_DIVIDER),
+            (self.sampler, POSITION_DIVIDER),
             (self.modes, POSITION_DIVIDER),
             (TakeoffGate(bus, params), 1),
             (self.position, POSITION_DIVIDER),
@@ -124,9 +136,13 @@ class FlightSoftware:
         if state is not None:
             self.commander_module.refresh(self.now, state)
 
+    def heater_duty(self) -> float:
+        thermal = self.bus.thermal.latest
+        return thermal.duty if thermal is not None else 0.0
+
     def magnets_powered(self) -> bool:
         """The docking magnets' power output, through an injected latch failure."""
-        return self.injector.apply_magnets(self.bus.magnets_powered.latest)
+        return self.injector.apply_magnets(self.bus.magnets_powered.latest or self.bus.bay_magnets.latest)
 
     def step(self, s: SensorStep) -> tuple[list[float], bool]:
         """One HIL step: the motor outputs delivered and whether the vehicle is armed."""

@@ -13,11 +13,11 @@ import math
 from typing import Callable
 
 from fsw.core.geo import GeoOrigin
-from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, RESULT_TEMPORARILY_REJECTED
+from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, RESULT_TEMPORARILY_REJECTED, Answer
 from fsw.core.params import ParamStore
 from fsw.core.schedule import Module
 from fsw.cobot.comm_chain import chain_problem, station
-from fsw.cobot.commander import PAIR_MODES, Answer, Commander
+from fsw.cobot.commander import PAIR_MODES, Commander
 from fsw.cobot.failsafe import MANUAL_MODES
 from fsw.cobot.manual_control import ManualFlight, ManualInput, Sticks
 from fsw.cobot.mission_runner import mission_problem

@@ -15,10 +15,11 @@ from pathlib import Path
 from typing import Callable
 
 from fsw.core.mavlink import (
+    STATUSTEXT_LEN, statustext_messages,
     RESULT_ACCEPTED, RESULT_IN_PROGRESS, Codec, MAVLinkMessage, frame_target, mav, param_value_from_wire,
     param_value_to_wire,
 )
-from fsw.core.keys import is_cobot
+from fsw.core.keys import HOMEBASE_SYSID, is_cobot
 from fsw.core.params import INT, ParamError, ParamStore
 from fsw.cobot.commands import CommandHandler, command_of
 from fsw.cobot.flight import FlightSoftware
@@ -32,8 +33,8 @@ from fsw.cobot.topics import NavState
 log = logging.getLogger("mavlink")
 
 AUTOPILOT_COMPONENT = mav.MAV_COMP_ID_AUTOPILOT1
-STATUSTEXT_LEN = 50
 MISSION_CURRENT_INTERVAL_S = 1.0  # PX4's mission manager sends MISSION_CURRENT once a second
+SAMPLER_STATUS_INTERVAL_S = 1.0
 PARTNER_STATUS_US = 100_000  # SS_DOCK_STATUS to a docking partner at 10 Hz
 PAIR_SETPOINT_US = 100_000  # SS_PAIR_SETPOINT from a docked pair's top Cobot to its base at 10 Hz
 # Commands PX4 also takes when addressed to every system (target_system 0).
@@ -61,6 +62,9 @@ class MavlinkEndpoint:
         fsw.modes.load_mission(self.missions.items(MISSION), self.missions.current_seq, True)
         fsw.docking.send_command = self._command_to_cobot
         fsw.docking.final_answer = self._answer  # the answer to a command acknowledged IN_PROGRESS (the dock)
+        fsw.bays.send_command = self._command_to_homebase
+        fsw.sampler.changed = lambda: self.send(self._sampler_status())
+        self.telemetry.add_builder(mav.MAVLINK_MSG_ID_SS_SAMPLER_STATUS, self._sampler_status, SAMPLER_STATUS_INTERVAL_S)
         self._next_partner_status = 0
         self._next_pair_setpoint = 0
         self._inputs: dict[int, Callable[[MAVLinkMessage], None]] = {
@@ -68,6 +72,7 @@ class MavlinkEndpoint:
             mav.MAVLINK_MSG_ID_COMMAND_INT: self._command,
             mav.MAVLINK_MSG_ID_COMMAND_ACK: self._command_ack,
             mav.MAVLINK_MSG_ID_SS_DOCK_STATUS: self._dock_status,
+            mav.MAVLINK_MSG_ID_SS_BAY_STATUS: self._bay_status,
             mav.MAVLINK_MSG_ID_SS_PAIR_SETPOINT: self._pair_setpoint,
             mav.MAVLINK_MSG_ID_PARAM_REQUEST_LIST: self._param_list,
             mav.MAVLINK_MSG_ID_PARAM_REQUEST_READ: self._param_read,
@@ -88,14 +93,10 @@ class MavlinkEndpoint:
     def statustext(self, severity: int, text: str) -> None:
         """A STATUSTEXT; a text longer than one message goes in MAVLink 2 chunks sharing an id."""
         log.info("STATUSTEXT %d %s", severity, text)
-        data = text.encode()
-        if len(data) <= STATUSTEXT_LEN:
-            self.send(self.codec.mav.statustext_encode(severity, data))
-            return
-        self._text_id = self._text_id % 65535 + 1
-        chunks = [data[i:i + STATUSTEXT_LEN] for i in range(0, len(data), STATUSTEXT_LEN)]
-        for seq, chunk in enumerate(chunks):
-            self.send(self.codec.mav.statustext_encode(severity, chunk, self._text_id, seq))
+        if len(text.encode()) > STATUSTEXT_LEN:
+            self._text_id = self._text_id % 65535 + 1
+        for msg in statustext_messages(self.codec.mav, severity, text, self._text_id):
+            self.send(msg)
 
     def custom_mode(self) -> int:
         return self.telemetry.custom_mode()
@@ -163,10 +164,31 @@ class MavlinkEndpoint:
         self._send_to(target, self.codec.encode(self.codec.mav.command_long_encode(
             target, AUTOPILOT_COMPONENT, command, 0, p1, p2, 0.0, 0.0, 0.0, 0.0, 0.0)))
 
+    def _command_to_homebase(self, command: int, params: tuple[float, ...]) -> None:
+        """A request of the bay module's; one with a site (a sample's) as COMMAND_INT, in degE7."""
+        m = self.codec.mav
+        p = (tuple(params) + (0.0,) * 7)[:7]
+        if command == mav.MAV_CMD_SS_SAMPLE_HANDOVER:
+            msg = m.command_int_encode(HOMEBASE_SYSID, 0, mav.MAV_FRAME_GLOBAL, command, 0, 0, p[0], p[1], p[2], p[3],
+                                       round(p[4] * 1e7), round(p[5] * 1e7), p[6])
+        else:
+            msg = m.command_long_encode(HOMEBASE_SYSID, 0, command, 0, *p)
+        self.send(msg)
+
+    def _sampler_status(self) -> MAVLinkMessage:
+        return self.fsw.sampler.status(self.codec.mav, self.fsw.now)
+
+    def _bay_status(self, msg: MAVLinkMessage) -> None:
+        if msg.get_srcSystem() == HOMEBASE_SYSID:
+            self.fsw.bays.bay_status(msg)
+
     def _command_ack(self, msg: MAVLinkMessage) -> None:
-        """A Cobot's answer to a request of this one's (the docking partner's)."""
-        if is_cobot(msg.get_srcSystem()):
-            self.fsw.docking.partner_answered(msg.get_srcSystem(), msg.command, msg.result)
+        """A Cobot's answer to a request of this one's (the docking partner's), or the Home-base's (a bay's)."""
+        source = msg.get_srcSystem()
+        if source == HOMEBASE_SYSID:
+            self.fsw.bays.homebase_answered(msg.command, msg.result)
+        elif is_cobot(source):
+            self.fsw.docking.partner_answered(source, msg.command, msg.result)
 
     def _dock_status(self, msg: MAVLinkMessage) -> None:
         source = msg.get_srcSystem()

@@ -412,6 +412,8 @@ class CommanderModule(Module):
         failed = bus.failure.latest
         f.fd_critical_failure = failed.attitude
         f.fd_motor_failure = failed.motor
+        thermal = bus.thermal.latest
+        f.too_cold = thermal is not None and thermal.cold
 
     def _outside_geofence(self, state: VehicleState) -> bool:
         """PX4's geofence cylinder around home: GF_MAX_HOR_DIST and GF_MAX_VER_DIST (0: off)."""

@@ -148,7 +148,8 @@ class CobotNode:
             return None
         self._datagram, self._time_usec = datagram, step.time_usec
         controls, armed = self.fsw.step(step)
-        return encode_actuators(self.endpoint.codec, step.time_usec, controls, armed, self.fsw.magnets_powered())
+        return encode_actuators(self.endpoint.codec, step.time_usec, controls, armed, self.fsw.magnets_powered(),
+                                self.fsw.heater_duty(), self.fsw.sampler.powered)
 
     def after_step(self) -> bytes | None:
         """The work of the step that the simulator need not wait for: radio, telemetry, logs.

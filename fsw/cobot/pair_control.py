@@ -22,11 +22,11 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_TEMPORARILY_REJECTED, mav
+from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_TEMPORARILY_REJECTED, mav, Answer
 from fsw.core.params import ParamStore
 from fsw.core.rotation import Quat, q_rotate
 from fsw.core.schedule import Module
-from fsw.cobot.commander import Answer, Commander
+from fsw.cobot.commander import Commander
 from fsw.cobot.control.attitude import attitude_controller
 from fsw.cobot.control.pair import flying_demand, pair_attitude, pair_rates
 from fsw.cobot.control.rate import RateController, rate_gains

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from fsw.core.params import ParamSpec, iparam
 from fsw.cobot import commander, dock_control, docking, estimator, failsafe, failure_detector, failure_injection
-from fsw.cobot import land_detector, manual_control, navigator, power
+from fsw.cobot import land_detector, manual_control, navigator, power, sampler, thermal_control
 from fsw.cobot.control import allocation, attitude, pair, position, rate, roll
 from fsw.dtn import radio_cl
 
@@ -23,4 +23,4 @@ ALL: list[ParamSpec] = (allocation.PARAMS + rate.PARAMS + attitude.PARAMS + posi
                         + failsafe.PARAMS + failure_detector.PARAMS + commander.PARAMS + land_detector.PARAMS
                         + SYSTEM + power.PARAMS + estimator.PARAMS + failure_injection.PARAMS + manual_control.PARAMS
                         + docking.PARAMS + dock_control.PARAMS + pair.PARAMS + roll.PARAMS
-                        + radio_cl.PARAMS)
+                        + radio_cl.PARAMS + thermal_control.PARAMS + sampler.PARAMS)

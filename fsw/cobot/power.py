@@ -1,7 +1,13 @@
 """Battery state as PX4 estimates it (lib/battery): load-compensated voltage at start, then
 coulomb counting fused with the voltage estimate, weighted more the emptier the voltage says
 the pack is (so a sagging or wrong voltage pulls the estimate down, as in PX4), with the
-warning levels BAT_LOW_THR, BAT_CRIT_THR and BAT_EMERGEN_THR."""
+warning levels BAT_LOW_THR, BAT_CRIT_THR and BAT_EMERGEN_THR.
+
+Unlike PX4's analog monitor, which takes a negative current for a bad reading, a Cobot's monitor
+counts a charge: in a Home-base bay the current is negative, the charge consumed since boot
+falls (below 0 once the pack holds more than it did at boot) and the pack reports CHARGING (BATTERY_STATUS charge_state 7, as
+PX4's smart batteries do) while more than CHARGING_A flows in. The level warning the failsafe
+reads stays the level's."""
 
 from __future__ import annotations
 
@@ -12,6 +18,7 @@ from hil.contract import BatteryReading
 
 
 VOLTAGE_WEIGHT = 3e-2  # PX4 Battery::estimateStateOfCharge, per update
+CHARGING_A = 0.02  # flowing in beyond this, the pack is charging (below it, a charger's trickle or noise)
 
 
 class BatteryEstimator:
@@ -32,7 +39,7 @@ class BatteryEstimator:
     def update(self, time_usec: int, reading: BatteryReading) -> Battery:
         step_mah = 0.0
         if self.last_time is not None:
-            step_mah = max(reading.current_a, 0.0) * (time_usec - self.last_time) / 3.6e6
+            step_mah = reading.current_a * (time_usec - self.last_time) / 3.6e6
             self.consumed_mah += step_mah
         self.last_time = time_usec
         by_voltage = self.voltage_soc(reading.voltage_v, reading.current_a)
@@ -43,10 +50,11 @@ class BatteryEstimator:
         elif capacity > 0:
             weight = VOLTAGE_WEIGHT * (1.0 - by_voltage)
             remaining = (1.0 - weight) * self.state.remaining + weight * by_voltage - step_mah / capacity
-            remaining = max(remaining, 0.0)
+            remaining = min(max(remaining, 0.0), 1.0)
         else:
             remaining = by_voltage
-        self.state = Battery(reading.voltage_v, reading.current_a, self.consumed_mah, remaining, self.warning(remaining))
+        self.state = Battery(reading.voltage_v, reading.current_a, self.consumed_mah, remaining, self.warning(remaining),
+                             reading.temperature_c, reading.current_a < -CHARGING_A)
         return self.state
 
     def warning(self, remaining: float) -> int:

@@ -29,9 +29,8 @@ from enum import Enum
 from typing import Callable
 
 from fsw.core.fsm import StateMachine
-from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, RESULT_FAILED, RESULT_TEMPORARILY_REJECTED, mav
+from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, RESULT_FAILED, RESULT_TEMPORARILY_REJECTED, mav, Answer
 from fsw.core.params import ParamSpec, ParamStore, fparam
-from fsw.cobot.commander import Answer
 
 
 class SamplerState(Enum):

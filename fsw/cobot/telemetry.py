@@ -9,10 +9,9 @@ from __future__ import annotations
 import math
 from typing import Callable, Final
 
-from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, Codec, MAVLinkMessage, WireFormat, mav, px4_custom_mode
+from fsw.core.mavlink import RESULT_ACCEPTED, RESULT_DENIED, Codec, MAVLinkMessage, WireFormat, mav, px4_custom_mode, Answer
 from fsw.core.params import ParamStore
 from fsw.core.rotation import q_to_euler
-from fsw.cobot.commander import Answer
 from fsw.cobot.offboard import YAW_IGNORE, YAW_RATE_IGNORE
 from fsw.cobot.topics import CobotBus, PositionSetpoint, Spool
 
@@ -34,6 +33,7 @@ DEFAULT_STREAMS: dict[int, float] = {
     mav.MAVLINK_MSG_ID_ALTITUDE: 1.0,
     mav.MAVLINK_MSG_ID_VFR_HUD: 1 / 4,
     mav.MAVLINK_MSG_ID_SS_DOCK_STATUS: 1.0,  # the dialect's: not PX4's
+    mav.MAVLINK_MSG_ID_SS_THERMAL_STATUS: 1.0,
 }
 
 _SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL | mav.MAV_SYS_STATUS_SENSOR_3D_MAG
@@ -89,6 +89,7 @@ class Telemetry:
             mav.MAVLINK_MSG_ID_VFR_HUD: self._vfr_hud,
             mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
             mav.MAVLINK_MSG_ID_SS_DOCK_STATUS: self.dock_status,
+            mav.MAVLINK_MSG_ID_SS_THERMAL_STATUS: self._thermal_status,
         }
 
     def add_builder(self, mid: int, builder: Callable[[], Built], interval_s: float | None = None) -> None:
@@ -260,9 +261,24 @@ class Telemetry:
             return None
         cells = int(self.params["BAT1_N_CELLS"])
         voltages = [int(b.voltage * 1000 / cells)] * min(cells, 10) + [65535] * (10 - min(cells, 10))
+        temperature = min(max(round(b.temperature * 100), -32767), 32766) if math.isfinite(b.temperature) else 32767
+        current = min(max(round(b.current * 100), -32768), 32767)
+        if current == -1:  # -1 cA means "not measured": a charge's last 10 mA reads as 20
+            current = -2
+        # consumed from full (as QGroundControl shows it, falling while charging), not PX4's since-boot count
+        capacity = self.params["BAT1_CAPACITY"]
+        consumed = round(capacity * (1.0 - b.remaining)) if b.remaining >= 0 and capacity > 0 else -1
         return self.codec.mav.battery_status_encode(
-            0, mav.MAV_BATTERY_FUNCTION_ALL, mav.MAV_BATTERY_TYPE_LION, 0, voltages, int(b.current * 100),
-            int(b.consumed_mah), -1, int(round(b.remaining * 100)) if b.remaining >= 0 else -1, 0, b.warning)
+            0, mav.MAV_BATTERY_FUNCTION_ALL, mav.MAV_BATTERY_TYPE_LION, temperature, voltages, current, consumed, -1,
+            int(round(b.remaining * 100)) if b.remaining >= 0 else -1, 0,
+            mav.MAV_BATTERY_CHARGE_STATE_CHARGING if b.charging else b.warning)
+
+    def _thermal_status(self) -> MAVLinkMessage | None:
+        t = self.bus.thermal.latest
+        if t is None:
+            return None
+        return self.codec.mav.ss_thermal_status_encode(self.bus.now, t.electronics_c, t.battery_c,
+                                                       t.duty * self.params["SS_HTR_MAX"], t.duty, int(t.cold))
 
     def _home_position(self) -> MAVLinkMessage | None:
         h = self.bus.home.latest

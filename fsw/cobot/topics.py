@@ -55,17 +55,22 @@ class Home:
 @dataclass(slots=True)
 class Battery:
     voltage: float
-    current: float
-    consumed_mah: float
+    current: float  # A, negative while charging
+    consumed_mah: float  # since boot: falls while charging
     remaining: float  # 0..1, -1 unknown
-    warning: int  # MAV_BATTERY_CHARGE_STATE
+    warning: int  # MAV_BATTERY_CHARGE_STATE of the level (OK .. EMERGENCY), what the failsafe reads
+    temperature: float  # degC, NaN unknown
+    charging: bool
 
-    def __init__(self, voltage: float, current: float, consumed_mah: float, remaining: float, warning: int) -> None:
+    def __init__(self, voltage: float, current: float, consumed_mah: float, remaining: float, warning: int,
+                 temperature: float = float("nan"), charging: bool = False) -> None:
         self.voltage = voltage
         self.current = current
         self.consumed_mah = consumed_mah
         self.remaining = remaining
         self.warning = warning
+        self.temperature = temperature
+        self.charging = charging
 
 
 @dataclass(slots=True)
@@ -258,6 +263,15 @@ class DockStatus:
     retries_left: int
 
 
+@dataclass(frozen=True)
+class ThermalState:
+    """What the thermal control read and commanded (SS_THERMAL_STATUS)."""
+    electronics_c: float
+    battery_c: float
+    duty: float  # the heater's
+    cold: bool  # the too-cold condition
+
+
 IDLE_DOCK = DockStatus(0, 0, 0, 0, float("nan"), 0.0, float("nan"), 0)
 
 
@@ -311,10 +325,12 @@ class CobotBus:
         self.failure: Topic[FailureStatus] = Topic("failure_detector_status", FailureStatus(False, False))
         self.land_detected: Topic[bool] = Topic("vehicle_land_detected", True)
         self.dock_status: Topic[DockStatus] = Topic("dock_status", IDLE_DOCK)
+        self.thermal: Topic[ThermalState | None] = Topic("heater_status", None)
         # the docking manoeuvre's setpoint, flown in AUTO_LOITER instead of the hold point (None: none)
         self.dock_setpoint: Topic[PositionSetpoint | None] = Topic("dock_setpoint", None)
         self.turtle: Topic[list[float] | None] = Topic("turtle_outputs", None)  # motor outputs turning it over
         self.magnets_powered: Topic[bool] = Topic("dock_magnets", False)  # powered: released
+        self.bay_magnets: Topic[bool] = Topic("bay_magnets", False)  # powered by the bay module: leaving a bay
         self.landed_state: Topic[LandedState] = Topic("landed_state", LandedState.ON_GROUND)
         # a docked pair's demand when the pair's own control flies it (rolling, the base following)
         self.pair_demand: Topic[PairDemand | None] = Topic("pair_demand", None)

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 from fsw.core.keys import DEFAULT_SWARM, MAX_COBOT_ID, Keys, is_cobot
+from fsw.core.params import ParamError, ParamSpec, ParamStore
 from fsw.core.transport import DEFAULT_ENDPOINT
 
 
@@ -87,3 +88,15 @@ def name_value(text: str) -> tuple[str, str]:
     if not sep or not name or not value:
         raise argparse.ArgumentTypeError(f"{text!r} is not NAME=VALUE")
     return name.strip(), value.strip()
+
+
+def params_from(parser: argparse.ArgumentParser, specs: list[ParamSpec], pairs: list[tuple[str, str]]) -> ParamStore:
+    """The parameters `specs` declare with the `--param NAME=VALUE` overrides; a bad one is the
+    parser's error (exit status 2)."""
+    params = ParamStore(specs)
+    for name, value in pairs:
+        try:
+            params.set(name, float(value))
+        except (ParamError, ValueError) as exc:
+            parser.error(f"--param {name}={value}: {exc}")
+    return params

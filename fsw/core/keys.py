@@ -55,6 +55,16 @@ class Keys:
         return f"{self.root}/sim/links/{node}"
 
     @property
+    def sim_bays(self) -> str:
+        """What the Home-base's bay chargers measure (SS_BAY_SENSE), from the simulator."""
+        return f"{self.root}/sim/bays"
+
+    @property
+    def hb_chargers(self) -> str:
+        """The power each bay's charger may take (SS_BAY_CHARGE), from the Home-base's power manager."""
+        return f"{self.root}/hb/chargers"
+
+    @property
     def ctl_faults(self) -> str:
         return f"{self.root}/ctl/faults"
 
@@ -82,6 +92,8 @@ EARTH_NODE = "earth"  # the Earth ground station: a DTN node, not on the radio o
 SIM_NODE = "sim"
 MAX_COBOT_ID = 199  # Cobot system ids are 1..199 (the homebase and the sim take ids above)
 HOMEBASE_SYSID = 200  # the Home-base's MAVLink system id, also its number as a radio node
+BAY_PARTNER_BASE = 240  # a bay's steel plate reads as docking partner 240 + bay (1..MAX_BAYS) on SS_DOCK_SENSE
+MAX_BAYS = 8
 SIM_SYSID = 251  # source id of the sim bridge's HIL frames; never seen on a ground-control link
 
 
@@ -100,3 +112,14 @@ def sysid_of_cobot_node(node: str) -> int | None:
     if node.startswith(prefix) and node[len(prefix):].isdigit():
         return int(node[len(prefix):])
     return None
+
+
+def bay_partner(bay: int) -> int:
+    """The partner id a Cobot's docking face reads on bay `bay`'s plate."""
+    return BAY_PARTNER_BASE + bay
+
+
+def bay_of_partner(partner: int) -> int | None:
+    """The bay whose plate a docking face reads as `partner`, or None (a Cobot, or nothing)."""
+    bay = partner - BAY_PARTNER_BASE
+    return bay if 1 <= bay <= MAX_BAYS else None

@@ -10,6 +10,7 @@ everything that is not a valid frame of the dialect is counted and dropped.
 from __future__ import annotations
 
 import struct
+from dataclasses import dataclass
 from typing import Any, Iterable
 
 from fsw.core.dialect import shapeshifter as mav
@@ -23,6 +24,37 @@ RESULT_TEMPORARILY_REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
 RESULT_UNSUPPORTED = mav.MAV_RESULT_UNSUPPORTED
 RESULT_FAILED = mav.MAV_RESULT_FAILED
 RESULT_IN_PROGRESS = mav.MAV_RESULT_IN_PROGRESS
+
+
+@dataclass
+class Answer:
+    """A command's MAV_RESULT and, when it is not accepted, the reason (its STATUSTEXT)."""
+    result: int
+    reason: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.result == RESULT_ACCEPTED
+
+
+STATUSTEXT_LEN = 50  # bytes of text in one STATUSTEXT
+
+
+def statustext_messages(m: Any, severity: int, text: str, text_id: int) -> list[Any]:
+    """STATUSTEXT messages of a text: one, or MAVLink 2 chunks sharing `text_id` (1..65535) when
+    it is longer than one message (the caller counts the ids)."""
+    data = text.encode()
+    if len(data) <= STATUSTEXT_LEN:
+        return [m.statustext_encode(severity, data)]
+    chunks = [data[i:i + STATUSTEXT_LEN] for i in range(0, len(data), STATUSTEXT_LEN)]
+    return [m.statustext_encode(severity, chunk, text_id, seq) for seq, chunk in enumerate(chunks)]
+
+
+def command_params(msg: Any) -> tuple[float, float, float, float, float, float, float]:
+    """A COMMAND_LONG's seven params, or a COMMAND_INT's with x and y in degrees (from degE7)."""
+    if msg.get_msgId() == mav.MAVLINK_MSG_ID_COMMAND_INT:
+        return msg.param1, msg.param2, msg.param3, msg.param4, msg.x * 1e-7, msg.y * 1e-7, msg.z
+    return msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7
 
 
 class Codec:

@@ -78,7 +78,7 @@ def radio_destination(msg: MAVLinkMessage, cobots: Container[int]) -> int | None
 
 
 class Gateway:
-    def __init__(self, to_swarm: Callable[[bytes, int], None], on_local: Callable[[MAVLinkMessage], None],
+    def __init__(self, to_swarm: Callable[[bytes, int], None], on_local: Callable[[UdpLink, MAVLinkMessage], None],
                  *, bind_host: str = "0.0.0.0", remote_host: str = "127.0.0.1", port_offset: int = 0):
         self.to_swarm = to_swarm
         self.on_local = on_local
@@ -124,7 +124,7 @@ class Gateway:
             dst = radio_destination(msg, self.cobots)
             if dst is not None:
                 by_dst.setdefault(dst, []).append(msg.get_msgbuf())
-            self.on_local(msg)
+            self.on_local(link, msg)
         for dst, frames in by_dst.items():
             self.to_swarm(b"".join(frames), dst)
 

@@ -60,7 +60,8 @@ def test_a_flying_cobot_docks_on_one_that_turns_over_then_both_undock(loop):
     assert "Docked with 2" in texts(loop, 1) and "Docked with 1" in texts(loop, 2)
     base, top = (loop.cobots[k].vehicle for k in (1, 2))
     assert base.dock.latched == 12 and top.dock.latched == 12
-    assert loop.run(30, until=lambda: not loop.cobots[2].fsw.commander.armed)  # the pair landed as one
+    # the pair landed as one; the base disarms when the top's setpoint goes idle, a moment after the top
+    assert loop.run(30, until=lambda: not any(loop.cobots[k].fsw.commander.armed for k in (1, 2)))
     assert [a.result for a in loop.command(2, UNDOCK)] == [RESULT_ACCEPTED]
     assert loop.run(30, until=both(loop, DockState.IDLE))
     assert "Undocked from 2" in texts(loop, 1) and "Undocked from 1" in texts(loop, 2)

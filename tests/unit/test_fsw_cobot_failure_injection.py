@@ -111,7 +111,8 @@ SENSOR_CASES += [(fi.GPS, fi.WRONG), (fi.BATTERY, fi.OFF), (fi.BATTERY, fi.WRONG
 
 def test_table_covers_every_supported_combination():
     cases = set(SENSOR_CASES) | {(fi.MOTOR, fi.OFF), (fi.MOTOR, fi.STUCK), (fi.MAVLINK_SIGNAL, fi.OFF),
-                                 (fi.DOCK_LATCH, fi.OFF), (fi.DOCK_LATCH, fi.STUCK)}
+                                 (fi.DOCK_LATCH, fi.OFF), (fi.DOCK_LATCH, fi.STUCK), (fi.SAMPLER_TUBE, fi.STUCK),
+                                 (fi.SAMPLER_SEAL, fi.OFF)}
     assert cases == {(u, t) for u, types in fi.SUPPORTED.items() for t in types}
 
 

@@ -140,8 +140,9 @@ def test_arming_refused_in_land_mode_in_the_loop(cl):
 # --- the topology: modules on the bus, one schedule table ---------------------------------------
 def test_the_schedule_runs_the_modules_in_data_flow_order_at_their_rates(cl):
     assert cl.fsw.schedule.table() == [
-        ("sensor_injection", 250.0), ("estimator", 250.0), ("battery_status", 250.0), ("commander", 50.0),
-        ("docking", 50.0), ("flight_mode_manager", 50.0), ("takeoff", 250.0), ("position_control", 50.0), ("attitude_control", 250.0),
+        ("sensor_injection", 250.0), ("estimator", 250.0), ("battery_status", 250.0), ("thermal_control", 10.0),
+        ("commander", 50.0),
+        ("docking", 50.0), ("bay_control", 50.0), ("sampler", 50.0), ("flight_mode_manager", 50.0), ("takeoff", 250.0), ("position_control", 50.0), ("attitude_control", 250.0),
         ("rate_control", 250.0), ("pair_control", 250.0), ("control_allocator", 250.0), ("output_injection", 250.0),
         ("failure_detector", 250.0), ("land_detector", 250.0)]
 

@@ -52,13 +52,29 @@ def test_sustained_empty_voltage_pulls_remaining_down(est):
     assert b.warning == mav.MAV_BATTERY_CHARGE_STATE_EMERGENCY
 
 
-def test_remaining_never_negative_and_charging_ignored(est):
+def test_remaining_never_negative(est):
     est.update(0, BatteryReading(3 * 3.6, 0.0, 0.0))
     for i in range(1, 50):
         b = est.update(i * 3_600_000_000, BatteryReading(3 * 3.6, 50.0, 0.0))
         assert b.remaining >= 0.0
-    consumed = b.consumed_mah
-    assert est.update(50 * 3_600_000_000, BatteryReading(3 * 3.6, -5.0, 0.0)).consumed_mah == consumed
+    assert not b.charging
+
+
+def test_a_charge_is_counted_back_and_reported_charging_the_level_warning_apart(est):
+    """Unlike PX4's analog monitor (a negative current is a bad reading there), a bay's charge
+    counts: consumed falls, remaining rises (never past full), and the pack reports charging
+    while the failsafe's level warning stays the level's."""
+    est.update(0, BatteryReading(3 * 3.7, 2.0, 21.0))
+    low = est.update(3_600_000_000, BatteryReading(3 * 3.7, 2.0, 21.0))  # 2000 mAh out in an hour
+    b = est.update(3_600_000_000 + 1_800_000_000, BatteryReading(3 * 3.9, -2.2, 23.5))  # 1100 mAh back in half an hour
+    assert b.consumed_mah == pytest.approx(low.consumed_mah - 1100.0)
+    assert b.remaining > low.remaining and b.charging and b.temperature == 23.5
+    assert b.warning == est.warning(b.remaining)
+    for i in range(2, 40):
+        b = est.update(i * 3_600_000_000, BatteryReading(3 * 4.18, -2.2, 25.0))
+        assert b.remaining <= 1.0
+    assert b.remaining == 1.0
+    assert not est.update(40 * 3_600_000_000, BatteryReading(3 * 4.18, -0.01, 25.0)).charging  # a trickle is not a charge
 
 
 def test_consumed_grows_with_current(est):

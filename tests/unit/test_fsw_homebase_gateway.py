@@ -16,7 +16,7 @@ def frames(codec: Codec, *msgs) -> list:
 
 def gateway():
     sent, local = [], []
-    g = Gateway(lambda data, dst: sent.append((dst, DatagramParser().parse(data))), local.append)
+    g = Gateway(lambda data, dst: sent.append((dst, DatagramParser().parse(data))), lambda link, msg: local.append(msg))
     g.cobots.update({1, 2, 41})
     return g, sent, local
 

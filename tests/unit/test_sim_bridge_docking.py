@@ -26,6 +26,8 @@ class Shell:
         self.state = world.state(body)
         self.pem_powered = False
         self.dock = None
+        self.fixed = False
+        self.partner = None
 
 
 class Pair:

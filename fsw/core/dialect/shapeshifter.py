@@ -2665,8 +2665,89 @@ enums["MAV_CMD"][53102].param[4] = """Empty."""
 enums["MAV_CMD"][53102].param[5] = """Empty."""
 enums["MAV_CMD"][53102].param[6] = """Empty."""
 enums["MAV_CMD"][53102].param[7] = """Empty."""
-MAV_CMD_ENUM_END = 53103
-enums["MAV_CMD"][53103] = EnumEntry("MAV_CMD_ENUM_END", """""")
+MAV_CMD_SS_SAMPLE = 53103
+enums["MAV_CMD"][53103] = EnumEntry("MAV_CMD_SS_SAMPLE", """The sampler (fsw/cobot/sampler.py): take a sample where the Cobot stands (deploy the tube, vacuum with the tip seal open, seal, stow), or abort one and clear a jam. Taking one needs the Cobot landed on the ground (not on a partner or a bay, not flying); the sample records where it was taken and what the ground there was. Accepted when the sampler starts; its progress and result are in SS_SAMPLER_STATUS. As a mission item it waits, landed, until the sampler is done.""")
+enums["MAV_CMD"][53103].param[1] = """1: take a sample; 0: abort the one under way, or clear a jammed or failed sampler."""
+enums["MAV_CMD"][53103].label[1] = """Action"""
+enums["MAV_CMD"][53103].param[2] = """Empty."""
+enums["MAV_CMD"][53103].param[3] = """Empty."""
+enums["MAV_CMD"][53103].param[4] = """Empty."""
+enums["MAV_CMD"][53103].param[5] = """Empty."""
+enums["MAV_CMD"][53103].param[6] = """Empty."""
+enums["MAV_CMD"][53103].param[7] = """Empty."""
+MAV_CMD_SS_BAY_REQUEST = 53104
+enums["MAV_CMD"][53104] = EnumEntry("MAV_CMD_SS_BAY_REQUEST", """To the Home-base: assign a charging bay to a Cobot. Accepted with the bay's SS_BAY_STATUS (its position and heading) sent to the requester; refused when no bay is free, the Cobot holds one already (then accepted with that bay), or the bay asked for is taken.""")
+enums["MAV_CMD"][53104].param[1] = """System id of the Cobot (0: the sender)."""
+enums["MAV_CMD"][53104].label[1] = """Cobot"""
+enums["MAV_CMD"][53104].param[2] = """The bay wanted (1..bays), 0: any free bay."""
+enums["MAV_CMD"][53104].label[2] = """Bay"""
+enums["MAV_CMD"][53104].param[3] = """Empty."""
+enums["MAV_CMD"][53104].param[4] = """Empty."""
+enums["MAV_CMD"][53104].param[5] = """Empty."""
+enums["MAV_CMD"][53104].param[6] = """Empty."""
+enums["MAV_CMD"][53104].param[7] = """Empty."""
+MAV_CMD_SS_BAY_RELEASE = 53105
+enums["MAV_CMD"][53105] = EnumEntry("MAV_CMD_SS_BAY_RELEASE", """To the Home-base: release a bay's assignment (its charge stops). Refused while the Cobot is still latched on it.""")
+enums["MAV_CMD"][53105].param[1] = """The bay."""
+enums["MAV_CMD"][53105].label[1] = """Bay"""
+enums["MAV_CMD"][53105].param[2] = """Empty."""
+enums["MAV_CMD"][53105].param[3] = """Empty."""
+enums["MAV_CMD"][53105].param[4] = """Empty."""
+enums["MAV_CMD"][53105].param[5] = """Empty."""
+enums["MAV_CMD"][53105].param[6] = """Empty."""
+enums["MAV_CMD"][53105].param[7] = """Empty."""
+MAV_CMD_SS_CHARGE = 53106
+enums["MAV_CMD"][53106] = EnumEntry("MAV_CMD_SS_CHARGE", """To the Home-base: start or stop charging the Cobot latched in a bay. Start is refused for a bay with no Cobot latched on its contacts; the power is the manager's grant (SS_BAY_STATUS).""")
+enums["MAV_CMD"][53106].param[1] = """The bay."""
+enums["MAV_CMD"][53106].label[1] = """Bay"""
+enums["MAV_CMD"][53106].param[2] = """1: charge; 0: stop."""
+enums["MAV_CMD"][53106].label[2] = """Charge"""
+enums["MAV_CMD"][53106].param[3] = """Empty."""
+enums["MAV_CMD"][53106].param[4] = """Empty."""
+enums["MAV_CMD"][53106].param[5] = """Empty."""
+enums["MAV_CMD"][53106].param[6] = """Empty."""
+enums["MAV_CMD"][53106].param[7] = """Empty."""
+MAV_CMD_SS_LAB_RUN = 53107
+enums["MAV_CMD"][53107] = EnumEntry("MAV_CMD_SS_LAB_RUN", """To the Home-base: queue a sample the lab holds for its instruments (PIXL, the chromatograph). Each run waits for its power (SS_HOMEBASE_STATUS) and lasts its declared time; the results go to RUN_DIR/lab and to dtn://earth/science. Refused for a sample the lab does not hold or one queued already.""")
+enums["MAV_CMD"][53107].param[1] = """System id of the Cobot that took the sample."""
+enums["MAV_CMD"][53107].label[1] = """Cobot"""
+enums["MAV_CMD"][53107].param[2] = """The sample's number on that Cobot."""
+enums["MAV_CMD"][53107].label[2] = """Sample"""
+enums["MAV_CMD"][53107].param[3] = """Bitmask of SS_LAB_INSTRUMENT; 0: both."""
+enums["MAV_CMD"][53107].label[3] = """Instruments"""
+enums["MAV_CMD"][53107].param[4] = """Empty."""
+enums["MAV_CMD"][53107].param[5] = """Empty."""
+enums["MAV_CMD"][53107].param[6] = """Empty."""
+enums["MAV_CMD"][53107].param[7] = """Empty."""
+MAV_CMD_SS_GO_BAY = 53108
+enums["MAV_CMD"][53108] = EnumEntry("MAV_CMD_SS_GO_BAY", """To a Cobot: go and dock in a charging bay. The Cobot asks the Home-base for a bay (MAV_CMD_SS_BAY_REQUEST, resent until answered), flies to the point above it, descends onto its steel plate as a precision landing, lets its magnets latch, disarms, and asks the Home-base to charge (MAV_CMD_SS_CHARGE). It hands over the sample it holds. MAV_CMD_SS_UNDOCK leaves the bay. Needs the vehicle flying.""")
+enums["MAV_CMD"][53108].param[1] = """The bay wanted, 0: any."""
+enums["MAV_CMD"][53108].label[1] = """Bay"""
+enums["MAV_CMD"][53108].param[2] = """Empty."""
+enums["MAV_CMD"][53108].param[3] = """Empty."""
+enums["MAV_CMD"][53108].param[4] = """Empty."""
+enums["MAV_CMD"][53108].param[5] = """Empty."""
+enums["MAV_CMD"][53108].param[6] = """Empty."""
+enums["MAV_CMD"][53108].param[7] = """Empty."""
+MAV_CMD_SS_SAMPLE_HANDOVER = 53109
+enums["MAV_CMD"][53109] = EnumEntry("MAV_CMD_SS_SAMPLE_HANDOVER", """From a Cobot latched in a bay to the Home-base: the sealed sample it holds passes to the lab, with its record. Sent as COMMAND_INT (the site in x, y, z), resent until answered; a repeat of a sample the lab holds is accepted again. Refused when the Cobot is not latched in that bay.""")
+enums["MAV_CMD"][53109].has_location = True
+enums["MAV_CMD"][53109].param[1] = """The bay the Cobot is latched in."""
+enums["MAV_CMD"][53109].label[1] = """Bay"""
+enums["MAV_CMD"][53109].param[2] = """The sample's number on the Cobot."""
+enums["MAV_CMD"][53109].label[2] = """Sample"""
+enums["MAV_CMD"][53109].param[3] = """What the ground was."""
+enums["MAV_CMD"][53109].label[3] = """Ground"""
+enums["MAV_CMD"][53109].param[4] = """Simulation time the sample was sealed."""
+enums["MAV_CMD"][53109].label[4] = """Taken"""
+enums["MAV_CMD"][53109].param[5] = """Where it was taken (degE7 in x)."""
+enums["MAV_CMD"][53109].label[5] = """Latitude"""
+enums["MAV_CMD"][53109].param[6] = """Where it was taken (degE7 in y)."""
+enums["MAV_CMD"][53109].label[6] = """Longitude"""
+enums["MAV_CMD"][53109].param[7] = """Where it was taken (MSL, z)."""
+enums["MAV_CMD"][53109].label[7] = """Altitude"""
+MAV_CMD_ENUM_END = 53110
+enums["MAV_CMD"][53110] = EnumEntry("MAV_CMD_ENUM_END", """""")
 
 # FAILURE_UNIT
 enums["FAILURE_UNIT"] = Enum()
@@ -2703,8 +2784,78 @@ FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL = 105
 enums["FAILURE_UNIT"][105] = EnumEntry("FAILURE_UNIT_SYSTEM_MAVLINK_SIGNAL", """""")
 FAILURE_UNIT_SS_DOCK_LATCH = 200
 enums["FAILURE_UNIT"][200] = EnumEntry("FAILURE_UNIT_SS_DOCK_LATCH", """The docking magnets' latch (MAV_CMD_INJECT_FAILURE): FAILURE_TYPE_OFF, the magnets never seat the dock (a latch fails); FAILURE_TYPE_STUCK, they hold when powered (a release fails).""")
-FAILURE_UNIT_ENUM_END = 201
-enums["FAILURE_UNIT"][201] = EnumEntry("FAILURE_UNIT_ENUM_END", """""")
+FAILURE_UNIT_SS_SAMPLER_TUBE = 201
+enums["FAILURE_UNIT"][201] = EnumEntry("FAILURE_UNIT_SS_SAMPLER_TUBE", """The sampler's tube (MAV_CMD_INJECT_FAILURE): FAILURE_TYPE_STUCK, it jams where it is (the sampler goes JAMMED).""")
+FAILURE_UNIT_SS_SAMPLER_SEAL = 202
+enums["FAILURE_UNIT"][202] = EnumEntry("FAILURE_UNIT_SS_SAMPLER_SEAL", """The sampler's tip seal: FAILURE_TYPE_OFF, it does not close (the sample is lost, the sampler goes SEAL_FAILED).""")
+FAILURE_UNIT_ENUM_END = 203
+enums["FAILURE_UNIT"][203] = EnumEntry("FAILURE_UNIT_ENUM_END", """""")
+
+# SS_GROUND
+enums["SS_GROUND"] = Enum()
+enums["SS_GROUND"].bitmask = False
+SS_GROUND_NONE = 0
+enums["SS_GROUND"][0] = EnumEntry("SS_GROUND_NONE", """No ground under the tube.""")
+SS_GROUND_PAD = 1
+enums["SS_GROUND"][1] = EnumEntry("SS_GROUND_PAD", """The Home-base's landing pad: compacted regolith.""")
+SS_GROUND_THOLIN_SAND = 2
+enums["SS_GROUND"][2] = EnumEntry("SS_GROUND_THOLIN_SAND", """Tholin sand: organic haze particles settled out of the atmosphere.""")
+SS_GROUND_WATER_ICE = 3
+enums["SS_GROUND"][3] = EnumEntry("SS_GROUND_WATER_ICE", """Water-ice bedrock, Titan's crust.""")
+SS_GROUND_HYDROCARBON_MUD = 4
+enums["SS_GROUND"][4] = EnumEntry("SS_GROUND_HYDROCARBON_MUD", """Hydrocarbon-wet mud (methane and ethane in the pores).""")
+SS_GROUND_CRYOLAVA = 5
+enums["SS_GROUND"][5] = EnumEntry("SS_GROUND_CRYOLAVA", """Cryovolcanic deposit: ammonia-water ice.""")
+SS_GROUND_ENUM_END = 6
+enums["SS_GROUND"][6] = EnumEntry("SS_GROUND_ENUM_END", """""")
+
+# SS_SAMPLER_STATE
+enums["SS_SAMPLER_STATE"] = Enum()
+enums["SS_SAMPLER_STATE"].bitmask = False
+SS_SAMPLER_STATE_STOWED = 0
+enums["SS_SAMPLER_STATE"][0] = EnumEntry("SS_SAMPLER_STATE_STOWED", """Tube stowed, no sample held.""")
+SS_SAMPLER_STATE_DEPLOYING = 1
+enums["SS_SAMPLER_STATE"][1] = EnumEntry("SS_SAMPLER_STATE_DEPLOYING", """The tube going down to the ground.""")
+SS_SAMPLER_STATE_SAMPLING = 2
+enums["SS_SAMPLER_STATE"][2] = EnumEntry("SS_SAMPLER_STATE_SAMPLING", """Vacuum on, the tip seal open.""")
+SS_SAMPLER_STATE_SEALING = 3
+enums["SS_SAMPLER_STATE"][3] = EnumEntry("SS_SAMPLER_STATE_SEALING", """Closing the tip seal.""")
+SS_SAMPLER_STATE_STOWING = 4
+enums["SS_SAMPLER_STATE"][4] = EnumEntry("SS_SAMPLER_STATE_STOWING", """The tube coming back.""")
+SS_SAMPLER_STATE_HOLDING = 5
+enums["SS_SAMPLER_STATE"][5] = EnumEntry("SS_SAMPLER_STATE_HOLDING", """Stowed with a sealed sample, for the lab.""")
+SS_SAMPLER_STATE_JAMMED = 6
+enums["SS_SAMPLER_STATE"][6] = EnumEntry("SS_SAMPLER_STATE_JAMMED", """The tube is jammed (cleared by MAV_CMD_SS_SAMPLE 0).""")
+SS_SAMPLER_STATE_SEAL_FAILED = 7
+enums["SS_SAMPLER_STATE"][7] = EnumEntry("SS_SAMPLER_STATE_SEAL_FAILED", """The tip seal did not close; the sample was lost (cleared by MAV_CMD_SS_SAMPLE 0).""")
+SS_SAMPLER_STATE_ENUM_END = 8
+enums["SS_SAMPLER_STATE"][8] = EnumEntry("SS_SAMPLER_STATE_ENUM_END", """""")
+
+# SS_BAY_STATE
+enums["SS_BAY_STATE"] = Enum()
+enums["SS_BAY_STATE"].bitmask = False
+SS_BAY_STATE_FREE = 0
+enums["SS_BAY_STATE"][0] = EnumEntry("SS_BAY_STATE_FREE", """Free.""")
+SS_BAY_STATE_ASSIGNED = 1
+enums["SS_BAY_STATE"][1] = EnumEntry("SS_BAY_STATE_ASSIGNED", """Assigned to a Cobot that has not latched yet.""")
+SS_BAY_STATE_OCCUPIED = 2
+enums["SS_BAY_STATE"][2] = EnumEntry("SS_BAY_STATE_OCCUPIED", """A Cobot latched on its plate, not charging.""")
+SS_BAY_STATE_CHARGING = 3
+enums["SS_BAY_STATE"][3] = EnumEntry("SS_BAY_STATE_CHARGING", """Charging the Cobot latched on it.""")
+SS_BAY_STATE_FULL = 4
+enums["SS_BAY_STATE"][4] = EnumEntry("SS_BAY_STATE_FULL", """The charge ended: the Cobot's battery is full.""")
+SS_BAY_STATE_ENUM_END = 5
+enums["SS_BAY_STATE"][5] = EnumEntry("SS_BAY_STATE_ENUM_END", """""")
+
+# SS_LAB_INSTRUMENT
+enums["SS_LAB_INSTRUMENT"] = Enum()
+enums["SS_LAB_INSTRUMENT"].bitmask = True
+SS_LAB_PIXL = 1
+enums["SS_LAB_INSTRUMENT"][1] = EnumEntry("SS_LAB_PIXL", """The X-ray spectrometer (after the Mars 2020 PIXL): elements.""")
+SS_LAB_GC = 2
+enums["SS_LAB_INSTRUMENT"][2] = EnumEntry("SS_LAB_GC", """The gas chromatograph: organic compounds.""")
+SS_LAB_INSTRUMENT_ENUM_END = 3
+enums["SS_LAB_INSTRUMENT"][3] = EnumEntry("SS_LAB_INSTRUMENT_ENUM_END", """""")
 
 # SS_DOCK_STATE
 enums["SS_DOCK_STATE"] = Enum()
@@ -6459,6 +6610,13 @@ MAVLINK_MSG_ID_SS_DOCK_STATUS = 53004
 MAVLINK_MSG_ID_SS_DOCK_SENSE = 53005
 MAVLINK_MSG_ID_SS_PAIR_SETPOINT = 53006
 MAVLINK_MSG_ID_SS_DTN_STATUS = 53007
+MAVLINK_MSG_ID_SS_SAMPLER_STATUS = 53008
+MAVLINK_MSG_ID_SS_THERMAL_STATUS = 53009
+MAVLINK_MSG_ID_SS_HOMEBASE_STATUS = 53010
+MAVLINK_MSG_ID_SS_BAY_STATUS = 53011
+MAVLINK_MSG_ID_SS_BAY_SENSE = 53012
+MAVLINK_MSG_ID_SS_BAY_CHARGE = 53013
+MAVLINK_MSG_ID_SS_GROUND_SENSE = 53014
 MAVLINK_MSG_ID_SYS_STATUS = 1
 MAVLINK_MSG_ID_SYSTEM_TIME = 2
 MAVLINK_MSG_ID_PING = 4
@@ -7058,6 +7216,331 @@ class MAVLink_ss_dtn_status_message(MAVLink_message):
 # Define name on the class for backwards compatibility (it is now msgname).
 # Done with setattr to hide the class variable from mypy.
 setattr(MAVLink_ss_dtn_status_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_sampler_status_message(MAVLink_message):
+    """
+    A Cobot's sampler, once a second and at each change of state.
+    """
+
+    id = MAVLINK_MSG_ID_SS_SAMPLER_STATUS
+    msgname = "SS_SAMPLER_STATUS"
+    fieldnames = ["time_usec", "sample_id", "lat", "lon", "extension", "progress", "power", "samples", "state", "ground"]
+    ordered_fieldnames = ["time_usec", "sample_id", "lat", "lon", "extension", "progress", "power", "samples", "state", "ground"]
+    fieldtypes = ["uint64_t", "uint32_t", "int32_t", "int32_t", "float", "float", "float", "uint16_t", "uint8_t", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {"state": "SS_SAMPLER_STATE", "ground": "SS_GROUND"}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "lat": "degE7", "lon": "degE7", "power": "W"}
+    native_format = bytearray(b"<QIiifffHBB")
+    orders = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+    lengths = [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
+    crc_extra = 22
+    unpacker = struct.Struct("<QIiifffHBB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, sample_id: int, lat: int, lon: int, extension: float, progress: float, power: float, samples: int, state: int, ground: int):
+        MAVLink_message.__init__(self, MAVLink_ss_sampler_status_message.id, MAVLink_ss_sampler_status_message.msgname)
+        self._fieldnames = MAVLink_ss_sampler_status_message.fieldnames
+        self._instance_field = MAVLink_ss_sampler_status_message.instance_field
+        self._instance_offset = MAVLink_ss_sampler_status_message.instance_offset
+        self.time_usec = time_usec
+        self.sample_id = sample_id
+        self.lat = lat
+        self.lon = lon
+        self.extension = extension
+        self.progress = progress
+        self.power = power
+        self.samples = samples
+        self.state = state
+        self.ground = ground
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.sample_id, self.lat, self.lon, self.extension, self.progress, self.power, self.samples, self.state, self.ground), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_sampler_status_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_thermal_status_message(MAVLink_message):
+    """
+    A Cobot's thermal control, once a second: the two temperatures the
+    thermostat reads, the heater and the too-cold condition
+    (SS_COLD_*).
+    """
+
+    id = MAVLINK_MSG_ID_SS_THERMAL_STATUS
+    msgname = "SS_THERMAL_STATUS"
+    fieldnames = ["time_usec", "electronics_temp", "battery_temp", "heater_power", "heater_duty", "cold"]
+    ordered_fieldnames = ["time_usec", "electronics_temp", "battery_temp", "heater_power", "heater_duty", "cold"]
+    fieldtypes = ["uint64_t", "float", "float", "float", "float", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "electronics_temp": "degC", "battery_temp": "degC", "heater_power": "W"}
+    native_format = bytearray(b"<QffffB")
+    orders = [0, 1, 2, 3, 4, 5]
+    lengths = [1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0]
+    crc_extra = 252
+    unpacker = struct.Struct("<QffffB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, electronics_temp: float, battery_temp: float, heater_power: float, heater_duty: float, cold: int):
+        MAVLink_message.__init__(self, MAVLink_ss_thermal_status_message.id, MAVLink_ss_thermal_status_message.msgname)
+        self._fieldnames = MAVLink_ss_thermal_status_message.fieldnames
+        self._instance_field = MAVLink_ss_thermal_status_message.instance_field
+        self._instance_offset = MAVLink_ss_thermal_status_message.instance_offset
+        self.time_usec = time_usec
+        self.electronics_temp = electronics_temp
+        self.battery_temp = battery_temp
+        self.heater_power = heater_power
+        self.heater_duty = heater_duty
+        self.cold = cold
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.electronics_temp, self.battery_temp, self.heater_power, self.heater_duty, self.cold), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_thermal_status_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_homebase_status_message(MAVLink_message):
+    """
+    The Home-base's power and lab, once a second.
+    """
+
+    id = MAVLINK_MSG_ID_SS_HOMEBASE_STATUS
+    msgname = "SS_HOMEBASE_STATUS"
+    fieldnames = ["time_usec", "supply", "loads", "lab", "charging", "battery", "shunt", "battery_energy", "battery_soc", "imbalance", "bays", "bays_free", "lab_queued", "lab_running", "samples_held"]
+    ordered_fieldnames = ["time_usec", "supply", "loads", "lab", "charging", "battery", "shunt", "battery_energy", "battery_soc", "imbalance", "bays", "bays_free", "lab_queued", "lab_running", "samples_held"]
+    fieldtypes = ["uint64_t", "float", "float", "float", "float", "float", "float", "float", "float", "float", "uint8_t", "uint8_t", "uint8_t", "uint8_t", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "supply": "W", "loads": "W", "lab": "W", "charging": "W", "battery": "W", "shunt": "W", "battery_energy": "Wh", "imbalance": "J"}
+    native_format = bytearray(b"<QfffffffffBBBBB")
+    orders = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14]
+    lengths = [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
+    crc_extra = 85
+    unpacker = struct.Struct("<QfffffffffBBBBB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, supply: float, loads: float, lab: float, charging: float, battery: float, shunt: float, battery_energy: float, battery_soc: float, imbalance: float, bays: int, bays_free: int, lab_queued: int, lab_running: int, samples_held: int):
+        MAVLink_message.__init__(self, MAVLink_ss_homebase_status_message.id, MAVLink_ss_homebase_status_message.msgname)
+        self._fieldnames = MAVLink_ss_homebase_status_message.fieldnames
+        self._instance_field = MAVLink_ss_homebase_status_message.instance_field
+        self._instance_offset = MAVLink_ss_homebase_status_message.instance_offset
+        self.time_usec = time_usec
+        self.supply = supply
+        self.loads = loads
+        self.lab = lab
+        self.charging = charging
+        self.battery = battery
+        self.shunt = shunt
+        self.battery_energy = battery_energy
+        self.battery_soc = battery_soc
+        self.imbalance = imbalance
+        self.bays = bays
+        self.bays_free = bays_free
+        self.lab_queued = lab_queued
+        self.lab_running = lab_running
+        self.samples_held = samples_held
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.supply, self.loads, self.lab, self.charging, self.battery, self.shunt, self.battery_energy, self.battery_soc, self.imbalance, self.bays, self.bays_free, self.lab_queued, self.lab_running, self.samples_held), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_homebase_status_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_bay_status_message(MAVLink_message):
+    """
+    One Home-base charging bay: where it is (for the Cobot that lands
+    on it), its state and its charge. Once a second for each bay, and
+    to a Cobot that asks for a bay.
+    """
+
+    id = MAVLINK_MSG_ID_SS_BAY_STATUS
+    msgname = "SS_BAY_STATUS"
+    fieldnames = ["time_usec", "lat", "lon", "alt", "granted", "power", "current", "energy", "heading", "bay", "state", "cobot"]
+    ordered_fieldnames = ["time_usec", "lat", "lon", "alt", "granted", "power", "current", "energy", "heading", "bay", "state", "cobot"]
+    fieldtypes = ["uint64_t", "int32_t", "int32_t", "int32_t", "float", "float", "float", "float", "uint16_t", "uint8_t", "uint8_t", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {"state": "SS_BAY_STATE"}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "lat": "degE7", "lon": "degE7", "alt": "mm", "granted": "W", "power": "W", "current": "A", "energy": "J", "heading": "cdeg"}
+    native_format = bytearray(b"<QiiiffffHBBB")
+    orders = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]
+    lengths = [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
+    crc_extra = 67
+    unpacker = struct.Struct("<QiiiffffHBBB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, lat: int, lon: int, alt: int, granted: float, power: float, current: float, energy: float, heading: int, bay: int, state: int, cobot: int):
+        MAVLink_message.__init__(self, MAVLink_ss_bay_status_message.id, MAVLink_ss_bay_status_message.msgname)
+        self._fieldnames = MAVLink_ss_bay_status_message.fieldnames
+        self._instance_field = MAVLink_ss_bay_status_message.instance_field
+        self._instance_offset = MAVLink_ss_bay_status_message.instance_offset
+        self.time_usec = time_usec
+        self.lat = lat
+        self.lon = lon
+        self.alt = alt
+        self.granted = granted
+        self.power = power
+        self.current = current
+        self.energy = energy
+        self.heading = heading
+        self.bay = bay
+        self.state = state
+        self.cobot = cobot
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.lat, self.lon, self.alt, self.granted, self.power, self.current, self.energy, self.heading, self.bay, self.state, self.cobot), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_bay_status_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_bay_sense_message(MAVLink_message):
+    """
+    HIL, from the simulator to the Home-base (sim/bays): what one
+    bay's charger measures, for every bay at 10 Hz.
+    """
+
+    id = MAVLINK_MSG_ID_SS_BAY_SENSE
+    msgname = "SS_BAY_SENSE"
+    fieldnames = ["time_usec", "voltage", "current", "power", "wanted", "energy", "bay", "cobot", "full"]
+    ordered_fieldnames = ["time_usec", "voltage", "current", "power", "wanted", "energy", "bay", "cobot", "full"]
+    fieldtypes = ["uint64_t", "float", "float", "float", "float", "float", "uint8_t", "uint8_t", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "voltage": "V", "current": "A", "power": "W", "wanted": "W", "energy": "J"}
+    native_format = bytearray(b"<QfffffBBB")
+    orders = [0, 1, 2, 3, 4, 5, 6, 7, 8]
+    lengths = [1, 1, 1, 1, 1, 1, 1, 1, 1]
+    array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 0]
+    crc_extra = 126
+    unpacker = struct.Struct("<QfffffBBB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, voltage: float, current: float, power: float, wanted: float, energy: float, bay: int, cobot: int, full: int):
+        MAVLink_message.__init__(self, MAVLink_ss_bay_sense_message.id, MAVLink_ss_bay_sense_message.msgname)
+        self._fieldnames = MAVLink_ss_bay_sense_message.fieldnames
+        self._instance_field = MAVLink_ss_bay_sense_message.instance_field
+        self._instance_offset = MAVLink_ss_bay_sense_message.instance_offset
+        self.time_usec = time_usec
+        self.voltage = voltage
+        self.current = current
+        self.power = power
+        self.wanted = wanted
+        self.energy = energy
+        self.bay = bay
+        self.cobot = cobot
+        self.full = full
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.voltage, self.current, self.power, self.wanted, self.energy, self.bay, self.cobot, self.full), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_bay_sense_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_bay_charge_message(MAVLink_message):
+    """
+    HIL, from the Home-base to the simulator (hb/chargers): the power
+    one bay's charger may take (0: off).
+    """
+
+    id = MAVLINK_MSG_ID_SS_BAY_CHARGE
+    msgname = "SS_BAY_CHARGE"
+    fieldnames = ["time_usec", "granted", "bay"]
+    ordered_fieldnames = ["time_usec", "granted", "bay"]
+    fieldtypes = ["uint64_t", "float", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "granted": "W"}
+    native_format = bytearray(b"<QfB")
+    orders = [0, 1, 2]
+    lengths = [1, 1, 1]
+    array_lengths = [0, 0, 0]
+    crc_extra = 56
+    unpacker = struct.Struct("<QfB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, granted: float, bay: int):
+        MAVLink_message.__init__(self, MAVLink_ss_bay_charge_message.id, MAVLink_ss_bay_charge_message.msgname)
+        self._fieldnames = MAVLink_ss_bay_charge_message.fieldnames
+        self._instance_field = MAVLink_ss_bay_charge_message.instance_field
+        self._instance_offset = MAVLink_ss_bay_charge_message.instance_offset
+        self.time_usec = time_usec
+        self.granted = granted
+        self.bay = bay
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.granted, self.bay), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_bay_charge_message, "name", mavlink_msg_deprecated_name_property())
+
+
+class MAVLink_ss_ground_sense_message(MAVLink_message):
+    """
+    HIL: the sampler's tip sensor, in a step's datagram while the
+    sampler is powered: what the ground under the tube is and how far
+    it is.
+    """
+
+    id = MAVLINK_MSG_ID_SS_GROUND_SENSE
+    msgname = "SS_GROUND_SENSE"
+    fieldnames = ["time_usec", "distance", "ground"]
+    ordered_fieldnames = ["time_usec", "distance", "ground"]
+    fieldtypes = ["uint64_t", "float", "uint8_t"]
+    fielddisplays_by_name: Dict[str, str] = {}
+    fieldenums_by_name: Dict[str, str] = {"ground": "SS_GROUND"}
+    fieldunits_by_name: Dict[str, str] = {"time_usec": "us", "distance": "m"}
+    native_format = bytearray(b"<QfB")
+    orders = [0, 1, 2]
+    lengths = [1, 1, 1]
+    array_lengths = [0, 0, 0]
+    crc_extra = 32
+    unpacker = struct.Struct("<QfB")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, time_usec: int, distance: float, ground: int):
+        MAVLink_message.__init__(self, MAVLink_ss_ground_sense_message.id, MAVLink_ss_ground_sense_message.msgname)
+        self._fieldnames = MAVLink_ss_ground_sense_message.fieldnames
+        self._instance_field = MAVLink_ss_ground_sense_message.instance_field
+        self._instance_offset = MAVLink_ss_ground_sense_message.instance_offset
+        self.time_usec = time_usec
+        self.distance = distance
+        self.ground = ground
+
+    def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_usec, self.distance, self.ground), force_mavlink1=force_mavlink1)
+
+
+# Define name on the class for backwards compatibility (it is now msgname).
+# Done with setattr to hide the class variable from mypy.
+setattr(MAVLink_ss_ground_sense_message, "name", mavlink_msg_deprecated_name_property())
 
 
 class MAVLink_sys_status_message(MAVLink_message):
@@ -17141,6 +17624,13 @@ mavlink_map: Dict[int, Type[MAVLink_message]] = {
     MAVLINK_MSG_ID_SS_DOCK_SENSE: MAVLink_ss_dock_sense_message,
     MAVLINK_MSG_ID_SS_PAIR_SETPOINT: MAVLink_ss_pair_setpoint_message,
     MAVLINK_MSG_ID_SS_DTN_STATUS: MAVLink_ss_dtn_status_message,
+    MAVLINK_MSG_ID_SS_SAMPLER_STATUS: MAVLink_ss_sampler_status_message,
+    MAVLINK_MSG_ID_SS_THERMAL_STATUS: MAVLink_ss_thermal_status_message,
+    MAVLINK_MSG_ID_SS_HOMEBASE_STATUS: MAVLink_ss_homebase_status_message,
+    MAVLINK_MSG_ID_SS_BAY_STATUS: MAVLink_ss_bay_status_message,
+    MAVLINK_MSG_ID_SS_BAY_SENSE: MAVLink_ss_bay_sense_message,
+    MAVLINK_MSG_ID_SS_BAY_CHARGE: MAVLink_ss_bay_charge_message,
+    MAVLINK_MSG_ID_SS_GROUND_SENSE: MAVLink_ss_ground_sense_message,
     MAVLINK_MSG_ID_SYS_STATUS: MAVLink_sys_status_message,
     MAVLINK_MSG_ID_SYSTEM_TIME: MAVLink_system_time_message,
     MAVLINK_MSG_ID_PING: MAVLink_ping_message,
@@ -18060,6 +18550,250 @@ class MAVLink(object):
 
         """
         self.send(self.ss_dtn_status_encode(time_usec, stored, stored_bytes, quota, created, delivered, forwarded, expired, refused, malformed, contacts), force_mavlink1=force_mavlink1)
+
+    def ss_sampler_status_encode(self, time_usec: int, sample_id: int, lat: int, lon: int, extension: float, progress: float, power: float, samples: int, state: int, ground: int) -> MAVLink_ss_sampler_status_message:
+        """
+        A Cobot's sampler, once a second and at each change of state.
+
+        time_usec                 : Simulation time. [us] (type:uint64_t)
+        sample_id                 : The sample under way or held (system id x 100000 + its number; 0: none). (type:uint32_t)
+        lat                       : Where the sample was taken. [degE7] (type:int32_t)
+        lon                       : Where the sample was taken. [degE7] (type:int32_t)
+        extension                 : The tube's extension, 0 stowed .. 1 on the ground. (type:float)
+        progress                  : The state's progress, 0 .. 1. (type:float)
+        power                     : What the sampler draws. [W] (type:float)
+        samples                   : Samples started since boot. (type:uint16_t)
+        state                     : The sampler's state. (type:uint8_t, values:SS_SAMPLER_STATE)
+        ground                    : The ground the sample came from. (type:uint8_t, values:SS_GROUND)
+
+        """
+        return MAVLink_ss_sampler_status_message(time_usec, sample_id, lat, lon, extension, progress, power, samples, state, ground)
+
+    def ss_sampler_status_send(self, time_usec: int, sample_id: int, lat: int, lon: int, extension: float, progress: float, power: float, samples: int, state: int, ground: int, force_mavlink1: bool = False) -> None:
+        """
+        A Cobot's sampler, once a second and at each change of state.
+
+        time_usec                 : Simulation time. [us] (type:uint64_t)
+        sample_id                 : The sample under way or held (system id x 100000 + its number; 0: none). (type:uint32_t)
+        lat                       : Where the sample was taken. [degE7] (type:int32_t)
+        lon                       : Where the sample was taken. [degE7] (type:int32_t)
+        extension                 : The tube's extension, 0 stowed .. 1 on the ground. (type:float)
+        progress                  : The state's progress, 0 .. 1. (type:float)
+        power                     : What the sampler draws. [W] (type:float)
+        samples                   : Samples started since boot. (type:uint16_t)
+        state                     : The sampler's state. (type:uint8_t, values:SS_SAMPLER_STATE)
+        ground                    : The ground the sample came from. (type:uint8_t, values:SS_GROUND)
+
+        """
+        self.send(self.ss_sampler_status_encode(time_usec, sample_id, lat, lon, extension, progress, power, samples, state, ground), force_mavlink1=force_mavlink1)
+
+    def ss_thermal_status_encode(self, time_usec: int, electronics_temp: float, battery_temp: float, heater_power: float, heater_duty: float, cold: int) -> MAVLink_ss_thermal_status_message:
+        """
+        A Cobot's thermal control, once a second: the two temperatures the
+        thermostat reads, the heater and the too-cold condition
+        (SS_COLD_*).
+
+        time_usec                 : Simulation time. [us] (type:uint64_t)
+        electronics_temp          : The electronics cavity's temperature. [degC] (type:float)
+        battery_temp              : The battery's temperature. [degC] (type:float)
+        heater_power              : The heater's electrical power commanded. [W] (type:float)
+        heater_duty               : The heater's duty cycle, 0 .. 1. (type:float)
+        cold                      : 1 while the too-cold condition holds. (type:uint8_t)
+
+        """
+        return MAVLink_ss_thermal_status_message(time_usec, electronics_temp, battery_temp, heater_power, heater_duty, cold)
+
+    def ss_thermal_status_send(self, time_usec: int, electronics_temp: float, battery_temp: float, heater_power: float, heater_duty: float, cold: int, force_mavlink1: bool = False) -> None:
+        """
+        A Cobot's thermal control, once a second: the two temperatures the
+        thermostat reads, the heater and the too-cold condition
+        (SS_COLD_*).
+
+        time_usec                 : Simulation time. [us] (type:uint64_t)
+        electronics_temp          : The electronics cavity's temperature. [degC] (type:float)
+        battery_temp              : The battery's temperature. [degC] (type:float)
+        heater_power              : The heater's electrical power commanded. [W] (type:float)
+        heater_duty               : The heater's duty cycle, 0 .. 1. (type:float)
+        cold                      : 1 while the too-cold condition holds. (type:uint8_t)
+
+        """
+        self.send(self.ss_thermal_status_encode(time_usec, electronics_temp, battery_temp, heater_power, heater_duty, cold), force_mavlink1=force_mavlink1)
+
+    def ss_homebase_status_encode(self, time_usec: int, supply: float, loads: float, lab: float, charging: float, battery: float, shunt: float, battery_energy: float, battery_soc: float, imbalance: float, bays: int, bays_free: int, lab_queued: int, lab_running: int, samples_held: int) -> MAVLink_ss_homebase_status_message:
+        """
+        The Home-base's power and lab, once a second.
+
+        time_usec                 : Simulation time. [us] (type:uint64_t)
+        supply                    : The MSRG's electrical power now. [W] (type:float)
+        loads                     : The fixed loads (computer, communication). [W] (type:float)
+        lab                       : The lab instruments running. [W] (type:float)
+        charging                  : Granted to the charging bays. [W] (type:float)
+        battery                   : Into the auxiliary battery (negative: out of it), at the bus. [W] (type:float)
+        shunt                     : Dumped as heat (the MSRG cannot be turned down). [W] (type:float)
+        battery_energy            : Energy in the auxiliary battery. [Wh] (type:float)
+        battery_soc               : The auxiliary battery's state of charge, 0 .. 1. (type:float)
+        imbalance                 : The books' residual since the start: supply - loads - lab - charging - battery in + battery out - shunt. [J] (type:float)
+        bays                      : Charging bays. (type:uint8_t)
+        bays_free                 : Bays free. (type:uint8_t)
+        lab_queued                : Lab runs waiting for power. (type:uint8_t)
+        lab_running               : Lab runs running. (type:uint8_t)
+        samples_held              : Samples the lab holds. (type:uint8_t)
+
+        """
+        return MAVLink_ss_homebase_status_message(time_usec, supply, loads, lab, charging, battery, shunt, battery_energy, battery_soc, imbalance, bays, bays_free, lab_queued, lab_running, samples_held)
+
+    def ss_homebase_status_send(self, time_usec: int, supply: float, loads: float, lab: float, charging: float, battery: float, shunt: float, battery_energy: float, battery_soc: float, imbalance: float, bays: int, bays_free: int, lab_queued: int, lab_running: int, samples_held: int, force_mavlink1: bool = False) -> None:
+        """
+        The Home-base's power and lab, once a second.
+
+        time_usec                 : Simulation time. [us] (type:uint64_t)
+        supply                    : The MSRG's electrical power now. [W] (type:float)
+        loads                     : The fixed loads (computer, communication). [W] (type:float)
+        lab                       : The lab instruments running. [W] (type:float)
+        charging                  : Granted to the charging bays. [W] (type:float)
+        battery                   : Into the auxiliary battery (negative: out of it), at the bus. [W] (type:float)
+        shunt                     : Dumped as heat (the MSRG cannot be turned down). [W] (type:float)
+        battery_energy            : Energy in the auxiliary battery. [Wh] (type:float)
+        battery_soc               : The auxiliary battery's state of charge, 0 .. 1. (type:float)
+        imbalance                 : The books' residual since the start: supply - loads - lab - charging - battery in + battery out - shunt. [J] (type:float)
+        bays                      : Charging bays. (type:uint8_t)
+        bays_free                 : Bays free. (type:uint8_t)
+        lab_queued                : Lab runs waiting for power. (type:uint8_t)
+        lab_running               : Lab runs running. (type:uint8_t)
+        samples_held              : Samples the lab holds. (type:uint8_t)
+
+        """
+        self.send(self.ss_homebase_status_encode(time_usec, supply, loads, lab, charging, battery, shunt, battery_energy, battery_soc, imbalance, bays, bays_free, lab_queued, lab_running, samples_held), force_mavlink1=force_mavlink1)
+
+    def ss_bay_status_encode(self, time_usec: int, lat: int, lon: int, alt: int, granted: float, power: float, current: float, energy: float, heading: int, bay: int, state: int, cobot: int) -> MAVLink_ss_bay_status_message:
+        """
+        One Home-base charging bay: where it is (for the Cobot that lands on
+        it), its state and its charge. Once a second for each bay, and
+        to a Cobot that asks for a bay.
+
+        time_usec                 : Simulation time. [us] (type:uint64_t)
+        lat                       : The plate's centre. [degE7] (type:int32_t)
+        lon                       : The plate's centre. [degE7] (type:int32_t)
+        alt                       : The plate's top (MSL). [mm] (type:int32_t)
+        granted                   : The power manager's grant. [W] (type:float)
+        power                     : What the charger takes now. [W] (type:float)
+        current                   : Into the Cobot's battery. [A] (type:float)
+        energy                    : What the charger has taken since the Cobot latched. [J] (type:float)
+        heading                   : The plate's axis, where a Cobot's shell axis must lie (either way), 0..35999. [cdeg] (type:uint16_t)
+        bay                       : The bay (1..). (type:uint8_t)
+        state                     : The bay's state. (type:uint8_t, values:SS_BAY_STATE)
+        cobot                     : System id of the Cobot assigned or latched (0: none). (type:uint8_t)
+
+        """
+        return MAVLink_ss_bay_status_message(time_usec, lat, lon, alt, granted, power, current, energy, heading, bay, state, cobot)
+
+    def ss_bay_status_send(self, time_usec: int, lat: int, lon: int, alt: int, granted: float, power: float, current: float, energy: float, heading: int, bay: int, state: int, cobot: int, force_mavlink1: bool = False) -> None:
+        """
+        One Home-base charging bay: where it is (for the Cobot that lands on
+        it), its state and its charge. Once a second for each bay, and
+        to a Cobot that asks for a bay.
+
+        time_usec                 : Simulation time. [us] (type:uint64_t)
+        lat                       : The plate's centre. [degE7] (type:int32_t)
+        lon                       : The plate's centre. [degE7] (type:int32_t)
+        alt                       : The plate's top (MSL). [mm] (type:int32_t)
+        granted                   : The power manager's grant. [W] (type:float)
+        power                     : What the charger takes now. [W] (type:float)
+        current                   : Into the Cobot's battery. [A] (type:float)
+        energy                    : What the charger has taken since the Cobot latched. [J] (type:float)
+        heading                   : The plate's axis, where a Cobot's shell axis must lie (either way), 0..35999. [cdeg] (type:uint16_t)
+        bay                       : The bay (1..). (type:uint8_t)
+        state                     : The bay's state. (type:uint8_t, values:SS_BAY_STATE)
+        cobot                     : System id of the Cobot assigned or latched (0: none). (type:uint8_t)
+
+        """
+        self.send(self.ss_bay_status_encode(time_usec, lat, lon, alt, granted, power, current, energy, heading, bay, state, cobot), force_mavlink1=force_mavlink1)
+
+    def ss_bay_sense_encode(self, time_usec: int, voltage: float, current: float, power: float, wanted: float, energy: float, bay: int, cobot: int, full: int) -> MAVLink_ss_bay_sense_message:
+        """
+        HIL, from the simulator to the Home-base (sim/bays): what one bay's
+        charger measures, for every bay at 10 Hz.
+
+        time_usec                 : Simulation time. [us] (type:uint64_t)
+        voltage                   : At the contacts (NaN: open). [V] (type:float)
+        current                   : Into the Cobot. [A] (type:float)
+        power                     : The charger's input now. [W] (type:float)
+        wanted                    : The input the charger would take with no limit on its grant. [W] (type:float)
+        energy                    : The charger's input since the contacts closed. [J] (type:float)
+        bay                       : The bay (1..). (type:uint8_t)
+        cobot                     : System id of the Cobot latched on the plate (0: none). (type:uint8_t)
+        full                      : 1 while the charge is at its cut-off current: the battery is full. (type:uint8_t)
+
+        """
+        return MAVLink_ss_bay_sense_message(time_usec, voltage, current, power, wanted, energy, bay, cobot, full)
+
+    def ss_bay_sense_send(self, time_usec: int, voltage: float, current: float, power: float, wanted: float, energy: float, bay: int, cobot: int, full: int, force_mavlink1: bool = False) -> None:
+        """
+        HIL, from the simulator to the Home-base (sim/bays): what one bay's
+        charger measures, for every bay at 10 Hz.
+
+        time_usec                 : Simulation time. [us] (type:uint64_t)
+        voltage                   : At the contacts (NaN: open). [V] (type:float)
+        current                   : Into the Cobot. [A] (type:float)
+        power                     : The charger's input now. [W] (type:float)
+        wanted                    : The input the charger would take with no limit on its grant. [W] (type:float)
+        energy                    : The charger's input since the contacts closed. [J] (type:float)
+        bay                       : The bay (1..). (type:uint8_t)
+        cobot                     : System id of the Cobot latched on the plate (0: none). (type:uint8_t)
+        full                      : 1 while the charge is at its cut-off current: the battery is full. (type:uint8_t)
+
+        """
+        self.send(self.ss_bay_sense_encode(time_usec, voltage, current, power, wanted, energy, bay, cobot, full), force_mavlink1=force_mavlink1)
+
+    def ss_bay_charge_encode(self, time_usec: int, granted: float, bay: int) -> MAVLink_ss_bay_charge_message:
+        """
+        HIL, from the Home-base to the simulator (hb/chargers): the power one
+        bay's charger may take (0: off).
+
+        time_usec                 : Simulation time of the grant. [us] (type:uint64_t)
+        granted                   : The power the charger may take. [W] (type:float)
+        bay                       : The bay (1..). (type:uint8_t)
+
+        """
+        return MAVLink_ss_bay_charge_message(time_usec, granted, bay)
+
+    def ss_bay_charge_send(self, time_usec: int, granted: float, bay: int, force_mavlink1: bool = False) -> None:
+        """
+        HIL, from the Home-base to the simulator (hb/chargers): the power one
+        bay's charger may take (0: off).
+
+        time_usec                 : Simulation time of the grant. [us] (type:uint64_t)
+        granted                   : The power the charger may take. [W] (type:float)
+        bay                       : The bay (1..). (type:uint8_t)
+
+        """
+        self.send(self.ss_bay_charge_encode(time_usec, granted, bay), force_mavlink1=force_mavlink1)
+
+    def ss_ground_sense_encode(self, time_usec: int, distance: float, ground: int) -> MAVLink_ss_ground_sense_message:
+        """
+        HIL: the sampler's tip sensor, in a step's datagram while the sampler
+        is powered: what the ground under the tube is and how far it
+        is.
+
+        time_usec                 : Timestamp of the step. [us] (type:uint64_t)
+        distance                  : From the stowed tube's tip to the ground below. [m] (type:float)
+        ground                    : The ground there. (type:uint8_t, values:SS_GROUND)
+
+        """
+        return MAVLink_ss_ground_sense_message(time_usec, distance, ground)
+
+    def ss_ground_sense_send(self, time_usec: int, distance: float, ground: int, force_mavlink1: bool = False) -> None:
+        """
+        HIL: the sampler's tip sensor, in a step's datagram while the sampler
+        is powered: what the ground under the tube is and how far it
+        is.
+
+        time_usec                 : Timestamp of the step. [us] (type:uint64_t)
+        distance                  : From the stowed tube's tip to the ground below. [m] (type:float)
+        ground                    : The ground there. (type:uint8_t, values:SS_GROUND)
+
+        """
+        self.send(self.ss_ground_sense_encode(time_usec, distance, ground), force_mavlink1=force_mavlink1)
 
     def sys_status_encode(self, onboard_control_sensors_present: int, onboard_control_sensors_enabled: int, onboard_control_sensors_health: int, load: int, voltage_battery: int, current_battery: int, battery_remaining: int, drop_rate_comm: int, errors_comm: int, errors_count1: int, errors_count2: int, errors_count3: int, errors_count4: int, onboard_control_sensors_present_extended: int = 0, onboard_control_sensors_enabled_extended: int = 0, onboard_control_sensors_health_extended: int = 0) -> MAVLink_sys_status_message:
         """

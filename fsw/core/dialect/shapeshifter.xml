@@ -39,11 +39,120 @@
         <param index="6">Empty.</param>
         <param index="7">Empty.</param>
       </entry>
+      <entry value="53103" name="MAV_CMD_SS_SAMPLE" hasLocation="false" isDestination="false">
+        <description>The sampler (fsw/cobot/sampler.py): take a sample where the Cobot stands (deploy the tube, vacuum with the tip seal open, seal, stow), or abort one and clear a jam. Taking one needs the Cobot landed on the ground (not on a partner or a bay, not flying); the sample records where it was taken and what the ground there was. Accepted when the sampler starts; its progress and result are in SS_SAMPLER_STATUS. As a mission item it waits, landed, until the sampler is done.</description>
+        <param index="1" label="Action" minValue="0" maxValue="1" increment="1">1: take a sample; 0: abort the one under way, or clear a jammed or failed sampler.</param>
+        <param index="2">Empty.</param>
+        <param index="3">Empty.</param>
+        <param index="4">Empty.</param>
+        <param index="5">Empty.</param>
+        <param index="6">Empty.</param>
+        <param index="7">Empty.</param>
+      </entry>
+      <entry value="53104" name="MAV_CMD_SS_BAY_REQUEST" hasLocation="false" isDestination="false">
+        <description>To the Home-base: assign a charging bay to a Cobot. Accepted with the bay's SS_BAY_STATUS (its position and heading) sent to the requester; refused when no bay is free, the Cobot holds one already (then accepted with that bay), or the bay asked for is taken.</description>
+        <param index="1" label="Cobot" minValue="0" maxValue="199" increment="1">System id of the Cobot (0: the sender).</param>
+        <param index="2" label="Bay" minValue="0" increment="1">The bay wanted (1..bays), 0: any free bay.</param>
+        <param index="3">Empty.</param>
+        <param index="4">Empty.</param>
+        <param index="5">Empty.</param>
+        <param index="6">Empty.</param>
+        <param index="7">Empty.</param>
+      </entry>
+      <entry value="53105" name="MAV_CMD_SS_BAY_RELEASE" hasLocation="false" isDestination="false">
+        <description>To the Home-base: release a bay's assignment (its charge stops). Refused while the Cobot is still latched on it.</description>
+        <param index="1" label="Bay" minValue="1" increment="1">The bay.</param>
+        <param index="2">Empty.</param>
+        <param index="3">Empty.</param>
+        <param index="4">Empty.</param>
+        <param index="5">Empty.</param>
+        <param index="6">Empty.</param>
+        <param index="7">Empty.</param>
+      </entry>
+      <entry value="53106" name="MAV_CMD_SS_CHARGE" hasLocation="false" isDestination="false">
+        <description>To the Home-base: start or stop charging the Cobot latched in a bay. Start is refused for a bay with no Cobot latched on its contacts; the power is the manager's grant (SS_BAY_STATUS).</description>
+        <param index="1" label="Bay" minValue="1" increment="1">The bay.</param>
+        <param index="2" label="Charge" minValue="0" maxValue="1" increment="1">1: charge; 0: stop.</param>
+        <param index="3">Empty.</param>
+        <param index="4">Empty.</param>
+        <param index="5">Empty.</param>
+        <param index="6">Empty.</param>
+        <param index="7">Empty.</param>
+      </entry>
+      <entry value="53107" name="MAV_CMD_SS_LAB_RUN" hasLocation="false" isDestination="false">
+        <description>To the Home-base: queue a sample the lab holds for its instruments (PIXL, the chromatograph). Each run waits for its power (SS_HOMEBASE_STATUS) and lasts its declared time; the results go to RUN_DIR/lab and to dtn://earth/science. Refused for a sample the lab does not hold or one queued already.</description>
+        <param index="1" label="Cobot" minValue="1" maxValue="199" increment="1">System id of the Cobot that took the sample.</param>
+        <param index="2" label="Sample" minValue="1" increment="1">The sample's number on that Cobot.</param>
+        <param index="3" label="Instruments" minValue="0" maxValue="3" increment="1">Bitmask of SS_LAB_INSTRUMENT; 0: both.</param>
+        <param index="4">Empty.</param>
+        <param index="5">Empty.</param>
+        <param index="6">Empty.</param>
+        <param index="7">Empty.</param>
+      </entry>
+      <entry value="53108" name="MAV_CMD_SS_GO_BAY" hasLocation="false" isDestination="false">
+        <description>To a Cobot: go and dock in a charging bay. The Cobot asks the Home-base for a bay (MAV_CMD_SS_BAY_REQUEST, resent until answered), flies to the point above it, descends onto its steel plate as a precision landing, lets its magnets latch, disarms, and asks the Home-base to charge (MAV_CMD_SS_CHARGE). It hands over the sample it holds. MAV_CMD_SS_UNDOCK leaves the bay. Needs the vehicle flying.</description>
+        <param index="1" label="Bay" minValue="0" increment="1">The bay wanted, 0: any.</param>
+        <param index="2">Empty.</param>
+        <param index="3">Empty.</param>
+        <param index="4">Empty.</param>
+        <param index="5">Empty.</param>
+        <param index="6">Empty.</param>
+        <param index="7">Empty.</param>
+      </entry>
+      <entry value="53109" name="MAV_CMD_SS_SAMPLE_HANDOVER" hasLocation="true" isDestination="false">
+        <description>From a Cobot latched in a bay to the Home-base: the sealed sample it holds passes to the lab, with its record. Sent as COMMAND_INT (the site in x, y, z), resent until answered; a repeat of a sample the lab holds is accepted again. Refused when the Cobot is not latched in that bay.</description>
+        <param index="1" label="Bay" minValue="1" increment="1">The bay the Cobot is latched in.</param>
+        <param index="2" label="Sample" minValue="1" increment="1">The sample's number on the Cobot.</param>
+        <param index="3" label="Ground" enum="SS_GROUND">What the ground was.</param>
+        <param index="4" label="Taken" units="s">Simulation time the sample was sealed.</param>
+        <param index="5" label="Latitude">Where it was taken (degE7 in x).</param>
+        <param index="6" label="Longitude">Where it was taken (degE7 in y).</param>
+        <param index="7" label="Altitude" units="m">Where it was taken (MSL, z).</param>
+      </entry>
     </enum>
     <enum name="FAILURE_UNIT">
       <entry value="200" name="FAILURE_UNIT_SS_DOCK_LATCH">
         <description>The docking magnets' latch (MAV_CMD_INJECT_FAILURE): FAILURE_TYPE_OFF, the magnets never seat the dock (a latch fails); FAILURE_TYPE_STUCK, they hold when powered (a release fails).</description>
       </entry>
+      <entry value="201" name="FAILURE_UNIT_SS_SAMPLER_TUBE">
+        <description>The sampler's tube (MAV_CMD_INJECT_FAILURE): FAILURE_TYPE_STUCK, it jams where it is (the sampler goes JAMMED).</description>
+      </entry>
+      <entry value="202" name="FAILURE_UNIT_SS_SAMPLER_SEAL">
+        <description>The sampler's tip seal: FAILURE_TYPE_OFF, it does not close (the sample is lost, the sampler goes SEAL_FAILED).</description>
+      </entry>
+    </enum>
+    <enum name="SS_GROUND">
+      <description>What the ground under a Cobot is, as the sampler's tip reads it (the world's ground map).</description>
+      <entry value="0" name="SS_GROUND_NONE"><description>No ground under the tube.</description></entry>
+      <entry value="1" name="SS_GROUND_PAD"><description>The Home-base's landing pad: compacted regolith.</description></entry>
+      <entry value="2" name="SS_GROUND_THOLIN_SAND"><description>Tholin sand: organic haze particles settled out of the atmosphere.</description></entry>
+      <entry value="3" name="SS_GROUND_WATER_ICE"><description>Water-ice bedrock, Titan's crust.</description></entry>
+      <entry value="4" name="SS_GROUND_HYDROCARBON_MUD"><description>Hydrocarbon-wet mud (methane and ethane in the pores).</description></entry>
+      <entry value="5" name="SS_GROUND_CRYOLAVA"><description>Cryovolcanic deposit: ammonia-water ice.</description></entry>
+    </enum>
+    <enum name="SS_SAMPLER_STATE">
+      <description>State of a Cobot's sampler (fsw/cobot/sampler.py).</description>
+      <entry value="0" name="SS_SAMPLER_STATE_STOWED"><description>Tube stowed, no sample held.</description></entry>
+      <entry value="1" name="SS_SAMPLER_STATE_DEPLOYING"><description>The tube going down to the ground.</description></entry>
+      <entry value="2" name="SS_SAMPLER_STATE_SAMPLING"><description>Vacuum on, the tip seal open.</description></entry>
+      <entry value="3" name="SS_SAMPLER_STATE_SEALING"><description>Closing the tip seal.</description></entry>
+      <entry value="4" name="SS_SAMPLER_STATE_STOWING"><description>The tube coming back.</description></entry>
+      <entry value="5" name="SS_SAMPLER_STATE_HOLDING"><description>Stowed with a sealed sample, for the lab.</description></entry>
+      <entry value="6" name="SS_SAMPLER_STATE_JAMMED"><description>The tube is jammed (cleared by MAV_CMD_SS_SAMPLE 0).</description></entry>
+      <entry value="7" name="SS_SAMPLER_STATE_SEAL_FAILED"><description>The tip seal did not close; the sample was lost (cleared by MAV_CMD_SS_SAMPLE 0).</description></entry>
+    </enum>
+    <enum name="SS_BAY_STATE">
+      <description>State of a Home-base charging bay.</description>
+      <entry value="0" name="SS_BAY_STATE_FREE"><description>Free.</description></entry>
+      <entry value="1" name="SS_BAY_STATE_ASSIGNED"><description>Assigned to a Cobot that has not latched yet.</description></entry>
+      <entry value="2" name="SS_BAY_STATE_OCCUPIED"><description>A Cobot latched on its plate, not charging.</description></entry>
+      <entry value="3" name="SS_BAY_STATE_CHARGING"><description>Charging the Cobot latched on it.</description></entry>
+      <entry value="4" name="SS_BAY_STATE_FULL"><description>The charge ended: the Cobot's battery is full.</description></entry>
+    </enum>
+    <enum name="SS_LAB_INSTRUMENT" bitmask="true">
+      <description>The Home-base lab's instruments.</description>
+      <entry value="1" name="SS_LAB_PIXL"><description>The X-ray spectrometer (after the Mars 2020 PIXL): elements.</description></entry>
+      <entry value="2" name="SS_LAB_GC"><description>The gas chromatograph: organic compounds.</description></entry>
     </enum>
     <enum name="SS_DOCK_STATE">
       <description>State of a Cobot's docking machine (fsw/cobot/docking.py).</description>
@@ -194,6 +303,85 @@
       <field type="uint32_t" name="refused">Bundles refused: the quota was full.</field>
       <field type="uint32_t" name="malformed">Frames and bundles that did not decode (dropped).</field>
       <field type="uint8_t" name="contacts">Nodes the radio reaches directly now.</field>
+    </message>
+    <message id="53008" name="SS_SAMPLER_STATUS">
+      <description>A Cobot's sampler, once a second and at each change of state.</description>
+      <field type="uint64_t" name="time_usec" units="us">Simulation time.</field>
+      <field type="uint32_t" name="sample_id">The sample under way or held (system id x 100000 + its number; 0: none).</field>
+      <field type="int32_t" name="lat" units="degE7">Where the sample was taken.</field>
+      <field type="int32_t" name="lon" units="degE7">Where the sample was taken.</field>
+      <field type="float" name="extension">The tube's extension, 0 stowed .. 1 on the ground.</field>
+      <field type="float" name="progress">The state's progress, 0 .. 1.</field>
+      <field type="float" name="power" units="W">What the sampler draws.</field>
+      <field type="uint16_t" name="samples">Samples started since boot.</field>
+      <field type="uint8_t" name="state" enum="SS_SAMPLER_STATE">The sampler's state.</field>
+      <field type="uint8_t" name="ground" enum="SS_GROUND">The ground the sample came from.</field>
+    </message>
+    <message id="53009" name="SS_THERMAL_STATUS">
+      <description>A Cobot's thermal control, once a second: the two temperatures the thermostat reads, the heater and the too-cold condition (SS_COLD_*).</description>
+      <field type="uint64_t" name="time_usec" units="us">Simulation time.</field>
+      <field type="float" name="electronics_temp" units="degC">The electronics cavity's temperature.</field>
+      <field type="float" name="battery_temp" units="degC">The battery's temperature.</field>
+      <field type="float" name="heater_power" units="W">The heater's electrical power commanded.</field>
+      <field type="float" name="heater_duty">The heater's duty cycle, 0 .. 1.</field>
+      <field type="uint8_t" name="cold">1 while the too-cold condition holds.</field>
+    </message>
+    <message id="53010" name="SS_HOMEBASE_STATUS">
+      <description>The Home-base's power and lab, once a second.</description>
+      <field type="uint64_t" name="time_usec" units="us">Simulation time.</field>
+      <field type="float" name="supply" units="W">The MSRG's electrical power now.</field>
+      <field type="float" name="loads" units="W">The fixed loads (computer, communication).</field>
+      <field type="float" name="lab" units="W">The lab instruments running.</field>
+      <field type="float" name="charging" units="W">Granted to the charging bays.</field>
+      <field type="float" name="battery" units="W">Into the auxiliary battery (negative: out of it), at the bus.</field>
+      <field type="float" name="shunt" units="W">Dumped as heat (the MSRG cannot be turned down).</field>
+      <field type="float" name="battery_energy" units="Wh">Energy in the auxiliary battery.</field>
+      <field type="float" name="battery_soc">The auxiliary battery's state of charge, 0 .. 1.</field>
+      <field type="float" name="imbalance" units="J">The books' residual since the start: supply - loads - lab - charging - battery in + battery out - shunt.</field>
+      <field type="uint8_t" name="bays">Charging bays.</field>
+      <field type="uint8_t" name="bays_free">Bays free.</field>
+      <field type="uint8_t" name="lab_queued">Lab runs waiting for power.</field>
+      <field type="uint8_t" name="lab_running">Lab runs running.</field>
+      <field type="uint8_t" name="samples_held">Samples the lab holds.</field>
+    </message>
+    <message id="53011" name="SS_BAY_STATUS">
+      <description>One Home-base charging bay: where it is (for the Cobot that lands on it), its state and its charge. Once a second for each bay, and to a Cobot that asks for a bay.</description>
+      <field type="uint64_t" name="time_usec" units="us">Simulation time.</field>
+      <field type="int32_t" name="lat" units="degE7">The plate's centre.</field>
+      <field type="int32_t" name="lon" units="degE7">The plate's centre.</field>
+      <field type="int32_t" name="alt" units="mm">The plate's top (MSL).</field>
+      <field type="float" name="granted" units="W">The power manager's grant.</field>
+      <field type="float" name="power" units="W">What the charger takes now.</field>
+      <field type="float" name="current" units="A">Into the Cobot's battery.</field>
+      <field type="float" name="energy" units="J">What the charger has taken since the Cobot latched.</field>
+      <field type="uint16_t" name="heading" units="cdeg">The plate's axis, where a Cobot's shell axis must lie (either way), 0..35999.</field>
+      <field type="uint8_t" name="bay">The bay (1..).</field>
+      <field type="uint8_t" name="state" enum="SS_BAY_STATE">The bay's state.</field>
+      <field type="uint8_t" name="cobot">System id of the Cobot assigned or latched (0: none).</field>
+    </message>
+    <message id="53012" name="SS_BAY_SENSE">
+      <description>HIL, from the simulator to the Home-base (sim/bays): what one bay's charger measures, for every bay at 10 Hz.</description>
+      <field type="uint64_t" name="time_usec" units="us">Simulation time.</field>
+      <field type="float" name="voltage" units="V">At the contacts (NaN: open).</field>
+      <field type="float" name="current" units="A">Into the Cobot.</field>
+      <field type="float" name="power" units="W">The charger's input now.</field>
+      <field type="float" name="wanted" units="W">The input the charger would take with no limit on its grant.</field>
+      <field type="float" name="energy" units="J">The charger's input since the contacts closed.</field>
+      <field type="uint8_t" name="bay">The bay (1..).</field>
+      <field type="uint8_t" name="cobot">System id of the Cobot latched on the plate (0: none).</field>
+      <field type="uint8_t" name="full">1 while the charge is at its cut-off current: the battery is full.</field>
+    </message>
+    <message id="53013" name="SS_BAY_CHARGE">
+      <description>HIL, from the Home-base to the simulator (hb/chargers): the power one bay's charger may take (0: off).</description>
+      <field type="uint64_t" name="time_usec" units="us">Simulation time of the grant.</field>
+      <field type="float" name="granted" units="W">The power the charger may take.</field>
+      <field type="uint8_t" name="bay">The bay (1..).</field>
+    </message>
+    <message id="53014" name="SS_GROUND_SENSE">
+      <description>HIL: the sampler's tip sensor, in a step's datagram while the sampler is powered: what the ground under the tube is and how far it is.</description>
+      <field type="uint64_t" name="time_usec" units="us">Timestamp of the step.</field>
+      <field type="float" name="distance" units="m">From the stowed tube's tip to the ground below.</field>
+      <field type="uint8_t" name="ground" enum="SS_GROUND">The ground there.</field>
     </message>
   </messages>
 </mavlink>
