@@ -9,8 +9,8 @@ import os
 import sys
 from pathlib import Path
 
-from fsw.core.cli_args import east_north, keys_from, name_value, non_negative_float, positive_float, sysid
-from fsw.core.keys import DEFAULT_SWARM, MAX_BAYS, MAX_COBOT_ID
+from fsw.core.cli_args import east_north, keys_from, name_value, non_negative_float, params_from, positive_float, sysid
+from fsw.core.keys import DEFAULT_SWARM, HOMEBASE_SYSID, MAX_BAYS, MAX_COBOT_ID
 from fsw.core.transport import DEFAULT_ENDPOINT
 from fsw.dtn.radio_cl import MISSION_EPOCH_MS
 from fsw.dtn.space_link import add_space_link_args, plan_from, space_link_argv
@@ -65,6 +65,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="where a Cobot starts, metres east and north of the Home-base (default: its row on the pad; repeatable)")
     launch.add_argument("--bays", type=_count(MAX_BAYS, "bays"), default=4, metavar="N",
                         help="charging bays round the Home-base (default %(default)s)")
+    launch.add_argument("--hb-param", type=name_value, action="append", default=[], metavar="NAME=VALUE",
+                        help="set a Home-base parameter (SS_HB_*, SS_LAB_*; repeatable)")
     launch.add_argument("--no-table", action="store_true", help="print plain status lines instead of redrawing a table")
     launch.add_argument("--earth", action="store_true",
                         help="start the Earth ground station too (`shapeshifter earth`): a DTN node across the light time")
@@ -89,6 +91,26 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--swarm", default=DEFAULT_SWARM, help="swarm name, the Zenoh key prefix ss/<swarm> (default %(default)s)")
     demo.add_argument("--router", default=DEFAULT_ENDPOINT, help="Zenoh endpoint of the swarm's router (default %(default)s)")
     demo.add_argument("--timeout", type=positive_float, default=300.0, help="give up after this many wall seconds (default %(default)g)")
+    scenario = sub.add_parser("scenario", help="run a whole mission scenario against a swarm it launches",
+                              description="sample-return: launch one Cobot, the Home-base and Earth; as a ground station on "
+                                          "the GCS link (UDP 14550) fly Cobot 1 100 m out, land, take a sample, fly back, "
+                                          "dock in a charging bay and charge to full, and have the Home-base's lab analyse "
+                                          "the sample and send the results to Earth; print a timeline (simulation and wall "
+                                          "time) with the battery, temperatures and the Home-base's power. Exit status 0 when "
+                                          "the results reached Earth and the Cobot is full and warm in its bay, 1 if not (or "
+                                          "after --timeout), 130 on Ctrl-C.")
+    scenario.add_argument("name", choices=["sample-return"], help="the scenario")
+    scenario.add_argument("--speed", type=non_negative_float, default=0.0,
+                          help="simulation speed (default %(default)g: as fast as possible)")
+    scenario.add_argument("--pixl-s", type=positive_float, default=120.0,
+                          help="declared duration of the PIXL run, simulation seconds (default %(default)g)")
+    scenario.add_argument("--gc-s", type=positive_float, default=300.0,
+                          help="declared duration of the chromatograph run (default %(default)g)")
+    scenario.add_argument("--run-dir", default=None, help="folder for logs and state (default: a new folder under runs/)")
+    scenario.add_argument("--swarm", default=DEFAULT_SWARM, help="swarm name (default %(default)s)")
+    scenario.add_argument("--router", default=DEFAULT_ENDPOINT, help="Zenoh endpoint of the swarm's router (default %(default)s)")
+    scenario.add_argument("--timeout", type=positive_float, default=1800.0,
+                          help="give up after this many wall seconds (default %(default)g)")
     energy = sub.add_parser("energy", help="the report's energy-efficiency analysis from the simulator's models: PNGs and a table",
                             description="Compute the steady-state energy of flying and rolling Cobots from the simulator's own rotor, "
                                         "drag and battery models (ground/energy.py): optimal speeds, powers and ranges, the rolling "
@@ -116,6 +138,8 @@ def main(argv: list[str] | None = None) -> int:
         return _plot(args)
     if args.command == "demo":
         return _demo(parser, args)
+    if args.command == "scenario":
+        return _scenario(parser, args)
     if args.command == "fault":
         return run_fault(args)
     if args.command == "dtn":
@@ -137,6 +161,7 @@ def main(argv: list[str] | None = None) -> int:
                             table=sys.stdout.isatty() and not args.no_table, hosts=args.hosts,
                             process_per_cobot=args.process_per_cobot, first_sysid=args.first_sysid,
                             join=args.join is not None, space=space_link_argv(args), bays=args.bays,
+                            homebase_params=[f"{k}={v}" for k, v in args.hb_param],
                             earth=["--mtcp", as_option(args.earth_mtcp)] if args.earth else None)
         return asyncio.run(launcher.run())
     return 2
@@ -150,6 +175,10 @@ def _check_launch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
     if args.hosts is not None and args.hosts > args.cobots:
         parser.error(f"--hosts {args.hosts}: more hosts than the {args.cobots} cobots")
     plan_from(parser, args, MISSION_EPOCH_MS)  # the link's options, checked before anything starts
+    from fsw.homebase.station import ALL_PARAMS
+    params_from(parser, ALL_PARAMS, args.hb_param, "--hb-param")  # the Home-base's, too
+    if any(name == "SS_HB_BAYS" for name, _ in args.hb_param):
+        parser.error("--hb-param SS_HB_BAYS: give --bays, which the simulator builds and the Home-base knows")
     if args.join is not None:
         if args.earth:
             parser.error("--join runs Cobot hosts only: --earth belongs to the swarm being joined")
@@ -184,6 +213,15 @@ def _demo(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     return run(args, Path(args.run_dir) if args.run_dir else default_run_dir(keys.swarm))
 
 
+def _scenario(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """`shapeshifter scenario`: the ground program is imported only when it runs."""
+    from ground.sample_return import run
+    from fsw.launcher import default_run_dir
+
+    keys = keys_from(parser, args)
+    return run(args, Path(args.run_dir) if args.run_dir else default_run_dir(keys.swarm))
+
+
 def _out_folder(text: str) -> Path:
     """An argparse type: a folder to write into, made if missing; not an existing file."""
     path = Path(text)
@@ -210,25 +248,30 @@ def _plot(args: argparse.Namespace) -> int:
     """`shapeshifter plot`: exit status 1 when there is no log, or a log is unreadable or has no data."""
     from ground.plot import find_tlogs
 
+    from ground.plot import plot_cobot, plot_homebase
+
     logs = find_tlogs(args.run_dir)
     if not logs:
         _complain(f"no telemetry logs (logs/cobot-*.tlog) in {args.run_dir}")
         return 1
     out_dir = args.out or args.run_dir / "plots"
-    results = [_plot_one(sysid, path, out_dir) for sysid, path in logs]
+    results = [_plot_one(sysid, path, out_dir, plot_cobot) for sysid, path in logs]
+    homebase = args.run_dir / "logs" / "homebase.tlog"
+    if homebase.is_file():
+        results.append(_plot_one(HOMEBASE_SYSID, homebase, out_dir, plot_homebase))
     return 0 if all(results) else 1
 
 
-def _plot_one(sysid: int, path: Path, out_dir: Path) -> bool:
-    """Plot one Cobot's log and print the files written; False (with a message) if nothing was."""
+def _plot_one(sysid: int, path: Path, out_dir: Path, plot) -> bool:
+    """Plot one system's log and print the files written; False (with a message) if nothing was."""
     from fsw.core.tlog import TlogError, read_tlog
-    from ground.plot import plot_cobot, split_log
+    from ground.plot import split_log
 
     try:
         tlog = read_tlog(path)
         if tlog.truncated:
             _complain(f"{path}: the last record is cut short; plotting what precedes it")
-        files = plot_cobot(split_log(sysid, tlog.records), out_dir)
+        files = plot(split_log(sysid, tlog.records), out_dir)
     except (TlogError, OSError) as exc:
         _complain(str(exc))
         return False

@@ -142,7 +142,8 @@ class Launcher:
     def __init__(self, *, cobots: int, speed: float, duration: float | None, run_dir: Path, keys: Keys,
                  router: str, batteries: list[str], table: bool, hosts: int | None = None, spawns: list[str] = (),
                  process_per_cobot: bool = False, first_sysid: int = 1, join: bool = False,
-                 space: list[str] = (), earth: list[str] | None = None, bays: int = 4):
+                 space: list[str] = (), earth: list[str] | None = None, bays: int = 4,
+                 homebase_params: list[str] = ()):
         self.cobots = cobots
         self.join = join  # hosts only, for the swarm whose router is `router` (on another machine)
         self.speed = speed
@@ -166,8 +167,8 @@ class Launcher:
             for at in spawns:
                 sim_args += ["--spawn", at]
             self._add(SIM_NODE, sim_args + ["--param", f"SIM_HB_BAYS={bays}"])  # the bays built and the bays known
-            self._add(HOMEBASE_NODE, py + ["fsw.homebase", "--cobots", str(cobots), "--param", f"SS_HB_BAYS={bays}"]
-                      + list(space) + common)
+            hb_params = [arg for setting in (f"SS_HB_BAYS={bays}", *homebase_params) for arg in ("--param", setting)]
+            self._add(HOMEBASE_NODE, py + ["fsw.homebase", "--cobots", str(cobots)] + hb_params + list(space) + common)
             if earth is not None:  # the link's other end, on the same plan
                 self._add(EARTH_NODE, py + ["fsw.earth"] + earth + list(space) + common)
         sysids = list(range(first_sysid, first_sysid + cobots))

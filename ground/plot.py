@@ -1,4 +1,5 @@
-"""Plots of a run's telemetry logs (`logs/cobot-K.tlog`): one set of PNGs per Cobot.
+"""Plots of a run's telemetry logs: one set of PNGs per Cobot (`logs/cobot-K.tlog`), and the
+Home-base's power and bays (`logs/homebase.tlog`).
 
 Time is simulation time, the record stamp minus the first stamp of the log. Messages whose
 source is the Cobot's system id are its telemetry; HIL_STATE_QUATERNION from the simulator is
@@ -12,7 +13,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from functools import partial
-from operator import itemgetter
+from operator import attrgetter, itemgetter
 from pathlib import Path
 from typing import Callable
 
@@ -67,17 +68,26 @@ def split_log(sysid: int, records: list[Record]) -> CobotLog:
 
 def plot_cobot(cobot: CobotLog, out_dir: Path) -> list[Path]:
     """Write every figure the log has data for; returns the files written."""
+    return _plot_figures(f"cobot-{cobot.sysid}", FIGURES, cobot, out_dir)
+
+
+def plot_homebase(log: CobotLog, out_dir: Path) -> list[Path]:
+    """The Home-base's power and its bays, from its log (its own system's telemetry)."""
+    return _plot_figures("homebase", HOMEBASE_FIGURES, log, out_dir)
+
+
+def _plot_figures(name: str, figures, log: CobotLog, out_dir: Path) -> list[Path]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    for name, draw in FIGURES:
+    for figure, draw in figures:
         fig = Figure(figsize=(10, 7), layout="constrained")
         FigureCanvasAgg(fig)
-        if draw(fig, cobot):
-            fig.suptitle(f"cobot-{cobot.sysid}: {name}")
-            path = out_dir / f"cobot-{cobot.sysid}-{name}.png"
+        if draw(fig, log):
+            fig.suptitle(f"{name}: {figure}")
+            path = out_dir / f"{name}-{figure}.png"
             fig.savefig(path, dpi=80)
             written.append(path)
     return written
@@ -208,6 +218,40 @@ def _draw_battery(fig, cobot: CobotLog) -> bool:
     ))
 
 
+def _draw_thermal(fig, cobot: CobotLog) -> bool:
+    status = cobot.sent(mav.MAVLINK_MSG_ID_SS_THERMAL_STATUS)
+    return _draw_stack(fig, ("temperature (C)", "heater duty (%)"), (
+        ("electronics", status, (attrgetter("electronics_temp"), lambda m: m.heater_duty * 100), {}),
+        ("battery", status, (attrgetter("battery_temp"), lambda m: math.nan), {"ls": "--"}),
+    ))
+
+
+def _draw_homebase_power(fig, log: CobotLog) -> bool:
+    """Where the MSRG's power went (the battery's flow positive into it), and the battery's energy."""
+    status = log.sent(mav.MAVLINK_MSG_ID_SS_HOMEBASE_STATUS)
+    if not status:
+        return False
+    flows = ("supply", "loads", "lab", "charging", "battery", "shunt")
+    t, energy, *columns = _columns(status, attrgetter("battery_energy"), *(attrgetter(name) for name in flows))
+    power, battery = fig.subplots(2, 1, sharex=True)
+    for name, y in zip(flows, columns):
+        _line(power, t, y, name)
+    _line(battery, t, energy, "auxiliary battery")
+    _finish(power, "power (W)")
+    _finish(battery, "energy (Wh)")
+    power.label_outer()
+    return True
+
+
+def _draw_bays(fig, log: CobotLog) -> bool:
+    status = log.sent(mav.MAVLINK_MSG_ID_SS_BAY_STATUS)
+    bays = sorted({m.bay for _, m in status})
+    return _draw_stack(fig, ("charger power (W)", "current (A)", "state"), tuple(
+        (f"bay {bay}", [(t, m) for t, m in status if m.bay == bay], (attrgetter("power"), attrgetter("current"),
+                                                                     attrgetter("state")), {})
+        for bay in bays))
+
+
 def _draw_stack(fig, ylabels: tuple[str, ...], sources: tuple[tuple[str, list[Sample], tuple, dict], ...]) -> bool:
     """Panels stacked on one time axis, one per ylabel; a source (label, samples, one value function
     per panel, line style) draws one line in each. False when no source has samples."""
@@ -269,4 +313,9 @@ FIGURES: tuple[tuple[str, Callable[[object, CobotLog], bool]], ...] = (
     ("attitude", _draw_attitude),
     ("battery", _draw_battery),
     ("modes", _draw_modes),
+    ("thermal", _draw_thermal),
+)
+HOMEBASE_FIGURES: tuple[tuple[str, Callable[[object, CobotLog], bool]], ...] = (
+    ("power", _draw_homebase_power),
+    ("bays", _draw_bays),
 )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+from pathlib import Path
 
 from fsw.core.cli_args import add_common, east_north, keys_from, name_value, non_negative_float, params_from, sysid
 from fsw.core.params import ParamStore
@@ -56,7 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     def node(transport, stop):
         try:
             bridge = SimBridge(params, transport, keys, speed=args.speed, duration=args.duration, initial_soc=soc,
-                               await_cobots=args.await_cobots, spawn_at=args.spawn_at)
+                               await_cobots=args.await_cobots, spawn_at=args.spawn_at,
+                               run_dir=Path(args.run_dir) if args.run_dir else None)
         except ValueError as exc:  # what only the scene can check (a spawn beyond its terrain)
             logging.getLogger("sim").error("%s", exc)
             return 2

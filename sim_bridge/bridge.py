@@ -23,9 +23,13 @@ run seconds of simulated time before its Cobots' hosts are up.
 
 from __future__ import annotations
 
+import json
 import logging
+import math
+import os
 import threading
 import time
+from pathlib import Path
 
 from fsw.core.geo import GeoOrigin
 from fsw.core.keys import HOMEBASE_SYSID, SIM_NODE, SIM_SYSID, Keys, radio_node_name, sysid_of_cobot_node
@@ -73,7 +77,7 @@ def spawn_point(sysid: int) -> tuple[float, float]:
 class SimBridge:
     def __init__(self, params: ParamStore, transport: Transport, keys: Keys, *, speed: float,
                  duration: float | None, initial_soc: dict[int, float], await_cobots: int = 0,
-                 spawn_at: dict[int, tuple[float, float]] | None = None):
+                 spawn_at: dict[int, tuple[float, float]] | None = None, run_dir: Path | None = None):
         self.p = params
         self.transport = transport
         self.keys = keys
@@ -103,6 +107,8 @@ class SimBridge:
                                               half_height)
         self.plates = {bay.partner_id: bay.plate for bay in self.bays}
         self.ground = scene.ground
+        self.run_dir = run_dir
+        self._was_full: dict[int, bool] = {}
         self.grant_parser = DatagramParser()  # SS_BAY_CHARGE from the Home-base; anything else is counted and dropped
         self._grants: Inbox | None = None
         self.present: dict[int, str] = {}  # Cobot whose presence token is up -> its host
@@ -170,15 +176,34 @@ class SimBridge:
         latched = {b: a for a, b in self.docking.joints if b in self.plates}
         for bay in self.bays:
             cobot = latched.get(bay.partner_id, 0)
+            if bay.full and not self._was_full.get(bay.pose.bay):
+                self._write_charge(bay)  # the charge ended at its cut-off
+            self._was_full[bay.pose.bay] = bay.full
             if cobot != bay.cobot:
                 previous = self.vehicles.get(bay.cobot)
                 if previous is not None:
+                    self._write_charge(bay)
                     previous.bay = None
-                bay.latch(cobot)
+                vehicle = self.vehicles.get(cobot)
+                bay.latch(cobot, vehicle.battery.soc if vehicle is not None else math.nan, self.time_usec)
                 log.info("bay %d: %s", bay.pose.bay, f"cobot {cobot} latched, contacts closed" if cobot else "contacts open")
-                if cobot:
-                    self.vehicles[cobot].bay = bay
+                if vehicle is not None:
+                    vehicle.bay = bay
             bay.granted_now = bay.grant(self.time_usec)
+
+    def _write_charge(self, bay: Bay) -> None:
+        """A charge's books at its end (full, or the contacts opened), in RUN_DIR/bays: whole, by a rename."""
+        vehicle = self.vehicles.get(bay.cobot)
+        if self.run_dir is None or vehicle is None:
+            return
+        record = bay.record(vehicle.battery.soc, self.time_usec)
+        log.info("bay %d: charge of cobot %d: %s", bay.pose.bay, bay.cobot, record)
+        folder = self.run_dir / "bays"
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / f"bay-{bay.pose.bay}-cobot-{bay.cobot}-{bay.latched_at_us // 1000}.json"
+        part = path.with_suffix(".part")
+        part.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
+        os.replace(part, path)
 
     def _on_grants(self, payload: bytes) -> None:
         for msg in self.grant_parser.parse(payload):

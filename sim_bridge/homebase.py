@@ -143,6 +143,8 @@ class Bay:
     books: ChargeBooks = field(default_factory=ChargeBooks)
     flow: ChargerFlow | None = None  # this step's, while the contacts are closed
     full: bool = False
+    soc_start: float = math.nan  # the Cobot's battery when the contacts closed (the simulator's truth)
+    latched_at_us: int = 0
 
     @property
     def partner_id(self) -> int:
@@ -151,10 +153,18 @@ class Bay:
     def grant(self, now_us: int) -> float:
         return self.granted_w if now_us - self.granted_at_us <= GRANT_TIMEOUT_US else 0.0
 
-    def latch(self, cobot: int) -> None:
-        """The contacts close on `cobot` (or open, 0): a new charge's books."""
+    def latch(self, cobot: int, soc: float = math.nan, now_us: int = 0) -> None:
+        """The contacts close on `cobot` (its battery at `soc`), or open (0): a new charge's books."""
         if cobot != self.cobot:
             self.cobot = cobot
             self.books = ChargeBooks()
             self.flow = None
             self.full = False
+            self.soc_start, self.latched_at_us = soc, now_us
+
+    def record(self, soc_now: float, now_us: int) -> dict:
+        """The charge so far, as the simulator knows it: its books and the battery's truth."""
+        b = self.books
+        return {"bay": self.pose.bay, "cobot": self.cobot, "latched_s": self.latched_at_us * 1e-6, "at_s": now_us * 1e-6,
+                "full": self.full, "soc_start": self.soc_start, "soc_end": soc_now, "taken_j": b.taken,
+                "stored_j": b.stored, "pack_heat_j": b.pack_heat, "charger_loss_j": b.charger_loss, "loads_j": b.loads}

@@ -65,8 +65,12 @@ class ClosedLoop(Stepping):
         self.vehicle.set_controls(actuator_channels(controls, fsw.magnets_powered(), fsw.heater_duty(), fsw.sampler.powered),
                                   armed)
         self.vehicle.apply_controls(self.dt_usec * 1e-6)
-        self.world.step()
+        self.advance_world()
         self.time_usec += self.dt_usec
+
+    def advance_world(self) -> None:
+        """The physics step (a loop with more in its world steps that too)."""
+        self.world.step()
 
     @property
     def altitude(self) -> float:

@@ -48,6 +48,8 @@ DESCEND_TIMEOUT_S = 30.0
 LATCH_TIMEOUT_S = 5.0
 LEFT_FOR_S = 1.0  # no plate in reach this long: the Cobot has left the bay
 RELEASE_TIMEOUT_S = 120.0  # the magnets are not held powered longer than this for a take-off that does not come
+ASK_AGAIN_S = 2.0  # a request the Home-base refused (a charge before it saw the latch) is asked again after this
+RETREAT_DONE_M = 0.3
 
 
 class BayState(Enum):
@@ -135,6 +137,8 @@ class BayControl(Module):
         self.requests: dict[int, Request] = {}  # by command: at most one of each in flight
         self.retries_left = 0
         self.charging_asked = False
+        self._ask_after: dict[int, int] = {}  # a refused request's command -> when it may be asked again
+        self._retreat: tuple[tuple[float, float, float], float] | None = None  # after an aborted descent: where to climb to, the heading
         self._approach = Approach(params)
         self._since: int | None = None
         self._entered_at = 0
@@ -196,10 +200,12 @@ class BayControl(Module):
                 self.statustext(4, "Go to bay: the Home-base refused (see its reason)")
             return
         del self.requests[command]
+        if result != RESULT_ACCEPTED:
+            self._ask_after[command] = self.bus.now + int(ASK_AGAIN_S * 1e6)
         if command == mav.MAV_CMD_SS_CHARGE:
             self.charging_asked = result == RESULT_ACCEPTED
             if result != RESULT_ACCEPTED:
-                self.statustext(4, f"Bay {self.bay}: charge refused")
+                self.statustext(4, f"Bay {self.bay}: charge refused, asking again in {ASK_AGAIN_S:g} s")
         elif command == mav.MAV_CMD_SS_SAMPLE_HANDOVER and result == RESULT_ACCEPTED:
             self.handed_over(int(req.params[1]))
 
@@ -226,7 +232,10 @@ class BayControl(Module):
         st = self.state
         if st is S.IDLE and latched_bay is not None:
             self.bay = latched_bay
+            self._retreat = None
             self.machine.handle(E.FOUND_LATCHED)
+        elif st is S.IDLE and self._retreat is not None and state is not None:
+            self._back_off(state)
         elif st is S.REQUEST and mav.MAV_CMD_SS_BAY_REQUEST not in self.requests:
             self.machine.handle(E.ABORT)  # the request gave up: the Home-base does not answer
         elif st in FLYING and state is not None:
@@ -288,13 +297,27 @@ class BayControl(Module):
             return
         if self.bus.vehicle_status.latest.armed:
             return  # landing on the plate: charging starts once disarmed
-        if not self.charging_asked and mav.MAV_CMD_SS_CHARGE not in self.requests:
+        if not self.charging_asked and self._may_ask(mav.MAV_CMD_SS_CHARGE, now):
             self._ask(mav.MAV_CMD_SS_CHARGE, (float(self.bay), 1.0), now)
         sample = self.sample_to_hand()
-        if sample is not None and mav.MAV_CMD_SS_SAMPLE_HANDOVER not in self.requests:
+        if sample is not None and self._may_ask(mav.MAV_CMD_SS_SAMPLE_HANDOVER, now):
             number, ground, taken_s, lat, lon, alt = sample
             self._ask(mav.MAV_CMD_SS_SAMPLE_HANDOVER, (float(self.bay), float(number), float(ground), taken_s, lat, lon, alt),
                       now)
+
+    def _may_ask(self, command: int, now: int) -> bool:
+        return command not in self.requests and now >= self._ask_after.get(command, 0)
+
+    def _back_off(self, state) -> None:
+        """Climb away from the plate after an aborted descent, then hold (in AUTO_LOITER only)."""
+        assert self._retreat is not None
+        (x, y, z), yaw = self._retreat
+        if abs(state.pos[2] - z) < RETREAT_DONE_M or self.bus.vehicle_status.latest.nav_state is not NavState.AUTO_LOITER:
+            self._retreat = None
+            self._approach.reset()
+            self.bus.dock_setpoint.publish(None)
+        else:
+            self._go(state, (x, y), z, yaw)
 
     def _go(self, state, xy: tuple[float, float], z: float, yaw: float, descent: float = 0.0) -> None:
         self.bus.dock_setpoint.publish(self._approach.toward(state.pos, xy, z, yaw, self._dt, descent))
@@ -331,8 +354,16 @@ class BayControl(Module):
             self.statustext(6, f"In bay {self.bay}: latched")
             if self.bus.vehicle_status.latest.armed:
                 self.commander.request_mode(NavState.AUTO_LAND)  # on the plate already: lands and disarms
+        elif new is S.RELEASE:
+            self.requests.clear()  # a charge or hand-over not answered yet is moot now
         elif new is S.IDLE:
             self.requests.clear()
+            self._ask_after.clear()
+            state = self.bus.vehicle_state.latest
+            if old in (S.DESCEND, S.LATCH) and state is not None and self.bus.vehicle_status.latest.armed:
+                self._retreat = ((state.pos[0], state.pos[1], state.pos[2] - self.p["SS_DOCK_APP_H"]), state.yaw)
+            if old in (S.APPROACH, S.ALIGN, S.DESCEND, S.LATCH) and self.bay:
+                self._ask(mav.MAV_CMD_SS_BAY_RELEASE, (float(self.bay),), self.bus.now)  # give the bay back
             if old is S.RELEASE:
                 self.statustext(6, f"Left bay {self.bay}")
             self.plate = None

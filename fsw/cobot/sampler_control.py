@@ -87,7 +87,7 @@ class SamplerControl(Module):
     def handed_over(self, number: int) -> None:
         sample = self.sampler.sample
         if sample is not None and sample.id % ID_PER_COBOT == number:
-            self.sampler.hand_over(Footing.BAY, self.bus.now)
+            self.sampler.hand_over(self.footing(), self.bus.now)  # refused unless in a bay
 
     # --- the step ------------------------------------------------------------------------------
     def update(self, now: int, dt: float) -> None:

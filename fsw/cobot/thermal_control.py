@@ -2,8 +2,8 @@
 
 The thermostat holds the electronics cavity at SS_HTR_TEMP with a PI controller on the heater's
 duty cycle, as PX4's heater driver holds an IMU at HEATERn_TEMP (proportional and integral gains
-on the error, the integral kept within the duty's range so it cannot wind up while the heater is
-saturated or off). The heater draws from the battery (or, in a bay, from the charger) what the
+on the error; the integral runs only while the duty is not saturated the way the error pushes it,
+and stays within the duty's range, so a cold start at full heat does not overshoot the set-point). The heater draws from the battery (or, in a bay, from the charger) what the
 simulator's SIM_HEATER_MAX at that duty is.
 
 The too-cold condition holds while the colder of the two temperatures (cavity, battery) is below
@@ -47,8 +47,12 @@ class Thermostat:
             return self.duty
         p = self.p
         error = p["SS_HTR_TEMP"] - temperature_c
-        self.integral = min(max(self.integral + p["SS_HTR_I"] * error * dt, 0.0), 1.0)
-        self.duty = min(max(p["SS_HTR_P"] * error + self.integral, 0.0), 1.0)
+        proportional = p["SS_HTR_P"] * error
+        unclamped = proportional + self.integral
+        # conditional integration: not while the duty is saturated the way the error pushes it
+        if not (unclamped >= 1.0 and error > 0.0 or unclamped <= 0.0 and error < 0.0):
+            self.integral = min(max(self.integral + p["SS_HTR_I"] * error * dt, 0.0), 1.0)
+        self.duty = min(max(proportional + self.integral, 0.0), 1.0)
         return self.duty
 
 

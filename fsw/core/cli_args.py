@@ -90,13 +90,14 @@ def name_value(text: str) -> tuple[str, str]:
     return name.strip(), value.strip()
 
 
-def params_from(parser: argparse.ArgumentParser, specs: list[ParamSpec], pairs: list[tuple[str, str]]) -> ParamStore:
-    """The parameters `specs` declare with the `--param NAME=VALUE` overrides; a bad one is the
+def params_from(parser: argparse.ArgumentParser, specs: list[ParamSpec], pairs: list[tuple[str, str]],
+                option: str = "--param") -> ParamStore:
+    """The parameters `specs` declare with the `option NAME=VALUE` overrides; a bad one is the
     parser's error (exit status 2)."""
     params = ParamStore(specs)
     for name, value in pairs:
         try:
             params.set(name, float(value))
         except (ParamError, ValueError) as exc:
-            parser.error(f"--param {name}={value}: {exc}")
+            parser.error(f"{option} {name}={value}: {exc}")
     return params

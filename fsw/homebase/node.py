@@ -17,6 +17,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import os
+import time
 from pathlib import Path
 
 from fsw.core.clock import SimClock
@@ -26,6 +27,7 @@ from fsw.core.mavlink import Codec, DatagramParser, MAVLinkMessage, command_para
 from fsw.core.node_status import encode_status
 from fsw.core.params import ParamStore
 from fsw.core.radio_port import Air, RadioPort
+from fsw.core.tlog import TlogWriter
 from fsw.core.transport import Transport
 from fsw.dtn.contact_plan import ContactPlan
 from fsw.dtn.radio_cl import DEFAULT_QUOTA_KB, open_node, status_message
@@ -63,6 +65,8 @@ class HomebaseNode:
         self.dtn = open_node(HOMEBASE_NODE, self.radio.mesh, run_dir, DEFAULT_QUOTA_KB * 1024)
         self.plan = plan  # the link to Earth's; None: no link
         self.space: CarriedTerminal | None = None
+        # what it reports once a second, for `shapeshifter plot`
+        self.tlog = TlogWriter(run_dir / "logs" / "homebase.tlog", time.time_ns() // 1000) if run_dir else None
         self.station = Station(params if params is not None else ParamStore(ALL_PARAMS), self._statustext)
         self.time_usec = 0
         self.radio_queue_full = 0
@@ -84,14 +88,15 @@ class HomebaseNode:
                                                                                         self._text_id)))
 
     def _on_local(self, link: UdpLink, msg: MAVLinkMessage) -> None:
-        """Frames from ground control addressed to the Home-base itself: answered on their link."""
-        reply = self._command(msg)
+        """Frames from ground control addressed to the Home-base itself: answered on their link
+        (a refusal's STATUSTEXT goes to the GCS link, and to the asking link too)."""
+        reply = self._command(msg, with_reason=link is not self.gateway.gcs)
         if reply:
             link.send(reply)
 
-    def _command(self, msg: MAVLinkMessage) -> bytes:
+    def _command(self, msg: MAVLinkMessage, with_reason: bool = False) -> bytes:
         """A command for the Home-base: its COMMAND_ACK (and, for an assigned bay, the bay's
-        SS_BAY_STATUS) for the sender; nothing for any other frame."""
+        SS_BAY_STATUS; `with_reason`, a refusal's STATUSTEXT) for the sender; nothing for any other frame."""
         system, component = frame_target(msg)
         if system != HOMEBASE_SYSID or component not in (0, HOMEBASE_COMPID) or msg.get_msgId() not in COMMANDS:
             return b""
@@ -101,6 +106,8 @@ class HomebaseNode:
         reply = self.codec.encode(m.command_ack_encode(msg.command, answer.result, 0, 0, source, msg.get_srcComponent()))
         if bay:
             reply += self.codec.encode(self.station.bay_status(m, bay, self.time_usec))
+        if with_reason and answer.reason and not answer.ok:
+            reply += b"".join(self.codec.encode(t) for t in statustext_messages(m, mav.MAV_SEVERITY_WARNING, answer.reason, 0))
         return reply
 
     def _on_radio(self, payload: bytes) -> None:
@@ -152,7 +159,11 @@ class HomebaseNode:
             hb = m.heartbeat_encode(mav.MAV_TYPE_CHARGING_STATION, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE)
             frames = [hb, station.battery_status(m), station.homebase_status(m, usec)]
             frames += [station.bay_status(m, bay, usec) for bay in range(1, station.bays.count + 1)]
-            self.gateway.to_gcs(b"".join(self.codec.encode(f) for f in frames))
+            packed = [self.codec.encode(f) for f in frames]
+            if self.tlog is not None:
+                for frame in packed:
+                    self.tlog.write(usec, frame)
+            self.gateway.to_gcs(b"".join(packed))
         if self.time_usec >= self._next_status:
             self._next_status = self.time_usec + STATUS_US
             dropped = (self.gateway.dropped + self.clock.dropped + self.radio_parser.dropped + self.air.dropped
@@ -218,4 +229,6 @@ class HomebaseNode:
         finally:
             self.gateway.close()
             self.dtn.close()
+            if self.tlog is not None:
+                self.tlog.close()
         return 0

@@ -9,6 +9,7 @@ import time
 
 import pytest
 
+from fsw.core.keys import HOMEBASE_SYSID
 from fsw.core.mavlink import mav
 from tests.integration.conftest import LOW_BATTERY_SYSID
 from tests.integration.ground import Gcs, node_status
@@ -16,6 +17,7 @@ from tests.integration.ground import Gcs, node_status
 pytestmark = pytest.mark.integration
 
 SYSID = LOW_BATTERY_SYSID
+FLIER = 5  # a Cobot that can fly, for what needs one in the air
 HOME_LAT, HOME_LON = int(-14.5 * 1e7), int(-40.0 * 1e7)
 
 
@@ -99,6 +101,52 @@ def test_command_for_another_system_or_component_gets_silence(gcs, system, compo
     while time.monotonic() < deadline:
         msg = gcs.conn.recv_match(type=["COMMAND_ACK", "AUTOPILOT_VERSION"], blocking=True, timeout=0.2)
         assert msg is None or msg.get_srcSystem() != SYSID, msg
+
+
+def homebase_command(gcs: Gcs, command: int, *params: float):
+    """A command to the Home-base (system 200) on this Cobot's API link, resent until answered:
+    its MAV_RESULT and, when refused, the STATUSTEXT of its reason ('' when accepted)."""
+    p = list(params) + [0.0] * (7 - len(params))
+    ack = gcs.request(lambda m: m.command_long_send(HOMEBASE_SYSID, 0, command, 0, *p), "COMMAND_ACK",
+                      lambda m: m.get_srcSystem() == HOMEBASE_SYSID and m.command == command)
+    if ack.result == mav.MAV_RESULT_ACCEPTED:
+        return ack.result, ""
+    return ack.result, gcs.wait("STATUSTEXT", 5, lambda m: m.get_srcSystem() == HOMEBASE_SYSID).text
+
+
+@pytest.mark.parametrize("command,params,result,reason", [
+    (mav.MAV_CMD_SS_CHARGE, (2, 1), mav.MAV_RESULT_TEMPORARILY_REJECTED, "bay 2 is empty"),
+    (mav.MAV_CMD_SS_LAB_RUN, (SYSID, 7, 0), mav.MAV_RESULT_DENIED, "no sample 300007 in the lab"),
+    (mav.MAV_CMD_SS_BAY_RELEASE, (9,), mav.MAV_RESULT_DENIED, "bay"),
+    (mav.MAV_CMD_SS_SAMPLE_HANDOVER, (1, 1, 2, 0), mav.MAV_RESULT_DENIED, "not latched in bay 1"),
+])
+def test_the_homebase_refuses_what_names_nothing_real_with_the_reason(gcs, command, params, result, reason):
+    got, text = homebase_command(gcs, command, *params)
+    assert got == result and reason in text, text
+
+
+def test_a_bay_request_when_all_bays_are_taken_is_refused_with_the_reason(gcs):
+    for cobot in (1, 2, 4, 5):  # the swarm's four bays, for four Cobots
+        assert homebase_command(gcs, mav.MAV_CMD_SS_BAY_REQUEST, cobot, 0)[0] == mav.MAV_RESULT_ACCEPTED
+    result, text = homebase_command(gcs, mav.MAV_CMD_SS_BAY_REQUEST, SYSID, 0)
+    assert result == mav.MAV_RESULT_TEMPORARILY_REJECTED and "no free bay" in text, text
+    for bay in range(1, 5):  # nothing latched: each assignment is released again
+        assert homebase_command(gcs, mav.MAV_CMD_SS_BAY_RELEASE, bay)[0] == mav.MAV_RESULT_ACCEPTED
+
+
+def test_a_sample_command_while_flying_is_refused_with_the_reason(swarm):
+    flier = Gcs(FLIER)
+    try:
+        flier.take_off()
+        ack = flier.command(mav.MAV_CMD_SS_SAMPLE, 1)
+        assert ack.result == mav.MAV_RESULT_TEMPORARILY_REJECTED
+        text = flier.wait("STATUSTEXT", 5, lambda m: m.get_srcSystem() == FLIER and "Sample" in m.text)
+        assert text.text == "Sample denied: airborne, land on the ground"
+        sampler = flier.wait("SS_SAMPLER_STATUS", 5, lambda m: m.get_srcSystem() == FLIER)
+        assert sampler.state == mav.SS_SAMPLER_STATE_STOWED and sampler.samples == 0  # nothing changed
+        flier.land()
+    finally:
+        flier.close()
 
 
 async def test_bad_input_raised_nothing(gcs):

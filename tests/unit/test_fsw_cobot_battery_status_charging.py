@@ -226,9 +226,8 @@ def test_on_the_ground_the_thermal_control_reads_the_simulators_temperatures(gro
     assert ground.fsw.heater_duty() == thermal.duty
     assert thermal.cold is False and ground.fsw.commander.flags.too_cold is False
     [module] = [row.module for row in ground.fsw.schedule.rows if row.module.name == "thermal_control"]
-    # the integral over the 4 s at 10 Hz with its elapsed dt: about SS_HTR_I x 5 K x 4 s
-    expected = params["SS_HTR_I"] * (params["SS_HTR_TEMP"] - thermal.electronics_c) * 4.0
-    assert module.thermostat.integral == pytest.approx(expected, rel=0.05)
+    # saturated at full duty from the start: conditional integration has integrated nothing
+    assert module.thermostat.integral == 0.0
 
 
 def test_on_the_ground_the_telemetry_reports_the_pack_and_the_heater(ground):

@@ -52,19 +52,23 @@ def test_far_below_it_saturates_at_full_duty(thermostat, temperature):
         assert thermostat.update(temperature, 0.1) == 1.0
 
 
-def test_the_integral_never_winds_beyond_the_duty_range(params, thermostat):
-    for _ in range(3600):  # an hour saturated, 180 K below
+def test_the_integral_does_not_wind_up_while_the_duty_is_saturated(params, thermostat):
+    for _ in range(3600):  # an hour saturated, 180 K below: conditional integration, none of it
         thermostat.update(-175.0, 1.0)
+        assert thermostat.duty == 1.0
+    assert thermostat.integral == 0.0
+    for _ in range(600):  # 1 K below, unsaturated (0.5): it integrates, within the duty's range
+        thermostat.update(params["SS_HTR_TEMP"] - 1.0, 1.0)
         assert 0.0 <= thermostat.integral <= 1.0
-    assert thermostat.integral == 1.0
+    assert thermostat.integral == pytest.approx(0.5)  # until P + I saturates, then it holds
     # 2 K above: the proportional term (-1) cancels a full integral at once; no wound-up heat to burn off
     assert thermostat.update(params["SS_HTR_TEMP"] + 2.0, 0.1) == 0.0
-    for _ in range(3600):  # an hour far above
+    for _ in range(3600):  # an hour far above, saturated off: the integral holds (neither winds down)
         thermostat.update(60.0, 1.0)
-        assert 0.0 <= thermostat.integral <= 1.0
-    assert thermostat.integral == 0.0
-    # back 1 K below: heat at once, as an integral stuck far below 0 would not give
-    assert thermostat.update(params["SS_HTR_TEMP"] - 1.0, 0.1) == pytest.approx(0.5 + params["SS_HTR_I"] * 0.1)
+        assert thermostat.duty == 0.0
+    assert thermostat.integral == pytest.approx(0.5)
+    # back 1 K below: P 0.5 and the held integral: full heat at once
+    assert thermostat.update(params["SS_HTR_TEMP"] - 1.0, 0.1) == 1.0
 
 
 @pytest.mark.parametrize("reading", [NAN, math.inf, -math.inf])
