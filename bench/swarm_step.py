@@ -31,6 +31,7 @@ from sim_bridge.bridge import spawn_point
 from sim_bridge.params import ALL as SIM_PARAMS
 from sim_bridge.radio_links import RadioLinks
 from sim_bridge.radio_model import RadioModel, encode_link_frames, node_shares
+from sim_bridge.homebase import build_homebase
 from sim_bridge.scene import build_scene
 from sim_bridge.vehicle import SimVehicle
 
@@ -48,10 +49,13 @@ class InProcessSwarm:
         for sysid in range(1, cobots + 1):
             east, north = spawn_point(sysid)
             z = scene.terrain.height_at(east, north) + af.size[2] / 2 + 0.01
-            self.vehicles[sysid] = SimVehicle(sysid, self.world, af, p, origin, (east, north, z), 1.0)
+            self.vehicles[sysid] = SimVehicle(sysid, self.world, af, p, origin, (east, north, z), 1.0, scene.ground)
         antenna = (0.0, 0.0, scene.terrain.height_at(0.0, 0.0) + p["SIM_RADIO_HB_H"])
         self.radio = RadioLinks(self.world, RadioModel(p), scene.cave, antenna, af.size[2] / 2)
         self.docking = scene.docking
+        # the lander and its bays, as the simulator builds them: their plates are faces of the docking model
+        bays = build_homebase(self.world, scene.terrain, int(p["SIM_HB_BAYS"]), p["SIM_HB_BAY_R"], af.size[2] / 2)
+        self.faces = {**self.vehicles, **{bay.partner_id: bay.plate for bay in bays}}
         for k in range(1, docked_pairs + 1):  # Cobot 2k lies on Cobot 2k-1, turned over: the warm-up latches them
             base, top = self.vehicles[2 * k - 1], self.vehicles[2 * k]
             east, north, _ = base.state[0]
@@ -85,7 +89,7 @@ class InProcessSwarm:
         if self.time_usec >= self._next_links:
             self._next_links += self.links_period_usec
             self._publish_links()
-        self.docking.step(self.vehicles)
+        self.docking.step(self.faces)
         self.world.step()
         t3 = clock()
         self.host.after_step()
