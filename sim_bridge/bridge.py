@@ -42,7 +42,7 @@ from hil.barrier import LockstepBarrier
 from hil.contract import actuator_answers, encode_batch, encode_step
 from hil.link import SimLinks
 from sim_bridge.airframe import Airframe
-from sim_bridge.homebase import Bay, build_homebase
+from sim_bridge.homebase import Bay, build_homebase, charger_limits
 from sim_bridge.radio_links import RadioLinks
 from sim_bridge.radio_model import RadioModel, encode_link_frames, node_shares
 from sim_bridge.scene import build_scene
@@ -107,6 +107,7 @@ class SimBridge:
                                               half_height)
         self.plates = {bay.partner_id: bay.plate for bay in self.bays}
         self.ground = scene.ground
+        self.charger = charger_limits(params)
         self.run_dir = run_dir
         self._was_full: dict[int, bool] = {}
         self.grant_parser = DatagramParser()  # SS_BAY_CHARGE from the Home-base; anything else is counted and dropped
@@ -221,8 +222,9 @@ class SimBridge:
             flow, vehicle = bay.flow, self.vehicles.get(bay.cobot)
             closed = bay.cobot != 0 and vehicle is not None
             voltage = vehicle.battery.voltage if closed else float("nan")
-            current = -vehicle.battery.current if closed else 0.0
             power, wanted = (flow.input_w, flow.wanted_w) if closed and flow is not None else (0.0, 0.0)
+            # what the charger puts out, into the Cobot (its loads and its battery): the charger's own reading
+            current = power * self.charger.efficiency / voltage if closed and voltage > 0.0 else 0.0
             frames.append(self.codec.encode(self.codec.mav.ss_bay_sense_encode(
                 self.time_usec, voltage, current, power, wanted, bay.books.taken, bay.pose.bay, bay.cobot, int(bay.full))))
         return b"".join(frames)

@@ -352,7 +352,7 @@
       <field type="int32_t" name="alt" units="mm">The plate's top (MSL).</field>
       <field type="float" name="granted" units="W">The power manager's grant.</field>
       <field type="float" name="power" units="W">What the charger takes now.</field>
-      <field type="float" name="current" units="A">Into the Cobot's battery.</field>
+      <field type="float" name="current" units="A">The charger's output into the Cobot (its loads and its battery).</field>
       <field type="float" name="energy" units="J">What the charger has taken since the Cobot latched.</field>
       <field type="uint16_t" name="heading" units="cdeg">The plate's axis, where a Cobot's shell axis must lie (either way), 0..35999.</field>
       <field type="uint8_t" name="bay">The bay (1..).</field>
@@ -363,7 +363,7 @@
       <description>HIL, from the simulator to the Home-base (sim/bays): what one bay's charger measures, for every bay at 10 Hz.</description>
       <field type="uint64_t" name="time_usec" units="us">Simulation time.</field>
       <field type="float" name="voltage" units="V">At the contacts (NaN: open).</field>
-      <field type="float" name="current" units="A">Into the Cobot.</field>
+      <field type="float" name="current" units="A">The charger's output into the Cobot (its loads and its battery).</field>
       <field type="float" name="power" units="W">The charger's input now.</field>
       <field type="float" name="wanted" units="W">The input the charger would take with no limit on its grant.</field>
       <field type="float" name="energy" units="J">The charger's input since the contacts closed.</field>
