@@ -106,6 +106,7 @@ class SimBridge:
         self.bays: list[Bay] = build_homebase(self.world, self.terrain, int(params["SIM_HB_BAYS"]), params["SIM_HB_BAY_R"],
                                               half_height)
         self.plates = {bay.partner_id: bay.plate for bay in self.bays}
+        self.faces: dict = dict(self.plates)  # the docking model's faces: the plates and every spawned Cobot
         self.ground = scene.ground
         self.charger = charger_limits(params)
         self.run_dir = run_dir
@@ -235,6 +236,7 @@ class SimBridge:
         soc = self.initial_soc.get(sysid, 1.0)
         self.vehicles[sysid] = SimVehicle(sysid, self.world, self.airframe, self.p, self.origin, (east, north, z), soc,
                                           self.ground)
+        self.faces[sysid] = self.vehicles[sysid]
         log.info("spawned cobot %d at E %.1f N %.1f (battery %.0f %%)", sysid, east, north, soc * 100)
 
     def _on_actuator(self, host: str, payload: bytes) -> None:
@@ -283,7 +285,7 @@ class SimBridge:
                 for sysid, vehicle in self.vehicles.items():
                     if sysid not in self._applied:
                         vehicle.apply_controls(self.dt)
-                self.docking.step({**self.vehicles, **self.plates})
+                self.docking.step(self.faces)
                 self.world.step()
                 step += 1
                 self.time_usec = step * self.dt_usec

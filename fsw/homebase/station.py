@@ -27,6 +27,7 @@ from fsw.core.params import ParamSpec, ParamStore, fparam, iparam
 from fsw.homebase import lab as lab_module
 from fsw.homebase import power as power_module
 from fsw.homebase.bays import Bays, BayState, Pose
+from fsw.homebase.command_args import whole
 from fsw.homebase.lab import Lab, LabResult, SampleRecord
 from fsw.homebase.power import HomebasePower, PowerSnapshot
 
@@ -95,14 +96,15 @@ class Station:
 
     def _handover(self, source: int, params: tuple[float, ...], now_usec: int) -> Answer:
         p1, p2, p3, p4, lat, lon, alt = params
-        bay = int(p1) if math.isfinite(p1) and p1 == int(p1) else 0
+        bay = whole(p1) or 0
         if not 1 <= bay <= self.bays.count:
             return Answer(RESULT_DENIED, f"Handover denied: no bay {p1:g}")
         status = self.bays.status(bay)
         if status.cobot != source or status.state not in (BayState.OCCUPIED, *CHARGING_BAYS):
             return Answer(RESULT_DENIED, f"Handover denied: Cobot {source} is not latched in bay {bay}")
-        number = int(p2) if math.isfinite(p2) and p2 == int(p2) else -1
-        ground = int(p3) if math.isfinite(p3) and p3 == int(p3) else -1
+        number, ground = whole(p2), whole(p3)  # the lab refuses what stands for no integer
+        number = -1 if number is None else number
+        ground = -1 if ground is None else ground
         record = SampleRecord(source, number, lat, lon, alt, ground, p4, bay)
         answer = self.lab.receive(record, now_usec * 1e-6)
         if answer.ok:
